@@ -2,6 +2,12 @@
 //! wiring of the crates below to LCM, the orchestrator that launches them from a scenario, and the
 //! command line. Only this crate knows processes, channels and scenario files.
 //!
-//! Today it holds the foundation's smoke run; the HIL run replaces it as the parts land.
+//! Today it holds the foundation's smoke run (the HIL run replaces it as the parts land), the
+//! offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the bilevel and
+//! replanning benchmarks (Table II, Figs. 17/18 and 20).
 
+pub mod planning;
+pub mod plot;
+pub mod replan_bench;
 pub mod smoke;
+pub mod table2;

@@ -171,8 +171,12 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// The IPOPT options of the benchmark: silent, 3000 iterations at most, and the initial point
 /// pushed 0.1 (instead of 0.01) into the bounds. From the zero seed the cone coefficients and
 /// the durations start on their lower bounds; the larger push gives them room for the first
-/// Newton steps (fewer iterations on every type, measured; `mu_strategy adaptive` and MUMPS
-/// scaling options made no consistent difference).
+/// Newton steps (fewer iterations on every type, measured). The KKT systems go to `dcm-kkt`
+/// (the default [`dcm_nlp::LinearSolver::Automatic`]). Measured over the whole benchmark and
+/// kept out: `mu_strategy adaptive` (quality-function, probing or LOQO oracle), `mu_init`
+/// 0.01/0.05, `nlp_scaling_method none`, `bound_mult_init_method mu-based`, `alpha_for_y`
+/// full/min-dual-infeas, `max_soc 0`, bound pushes of 0.01 and `perturb_dec_fact 0.6`: none
+/// lowered the median iterations on most types, several cost success on Cnt&Cnt.
 pub fn solver(hessian: HessianMode) -> IpoptSolver {
     IpoptSolver::new(
         IpoptOptions::default()

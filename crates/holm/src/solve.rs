@@ -82,6 +82,109 @@ impl HolmPrimitive {
         Ok(())
     }
 
+    /// Fixes where a hand that makes contact in this primitive (the swing-contact pattern) lands:
+    /// polar angle `beta` (object frame), e.g. the outer level's target contact. Without it the
+    /// optimizer chooses the landing point. Lasts until the next call or [`Self::free_contact`].
+    pub fn fix_contact(&mut self, hand: Hand, beta: f64) -> Result<(), HolmError> {
+        self.landing_bounds(hand, beta, beta)
+    }
+
+    /// Lets the optimizer choose where a making-contact hand lands, within `[lower, upper]`.
+    pub fn free_contact(&mut self, hand: Hand, lower: f64, upper: f64) -> Result<(), HolmError> {
+        self.landing_bounds(hand, lower, upper)
+    }
+
+    fn landing_bounds(&mut self, hand: Hand, lower: f64, upper: f64) -> Result<(), HolmError> {
+        let primitive = self.primitive();
+        if primitive.patterns()[hand.index()] != HandPattern::SwingContact {
+            return Err(HolmError::TaskMismatch {
+                primitive: primitive.name(),
+                reason: format!(
+                    "the {} hand does not make contact; its contact is set by the task",
+                    hand.name()
+                ),
+            });
+        }
+        if !(lower.is_finite() && upper.is_finite() && lower <= upper) {
+            return Err(HolmError::InvalidInput {
+                what: "landing contact",
+                reason: format!("[{lower}, {upper}] is not a finite range"),
+            });
+        }
+        self.transcription.composite.variables_mut().set_bounds(
+            &set_name("beta", hand),
+            vec![lower],
+            vec![upper],
+        )?;
+        Ok(())
+    }
+
+    /// Sets the initial point from `guess`, a plan on this primitive's knot layout (e.g. the
+    /// interpolated discrete segment, Sec. V-A: the outer level seeds the inner one): object
+    /// poses and velocities, the phase durations (clamped to their bounds) and each swinging
+    /// hand's polar positions, with their rates by central differences. Forces and contact
+    /// angles keep their current initial values.
+    pub fn seed_from_plan(&mut self, guess: &Plan) -> Result<(), HolmError> {
+        let settings = *self.settings();
+        let primitive = self.primitive();
+        let layout = self.transcription.layout;
+        let knots = &guess.knots;
+        if knots.len() != layout.knots() {
+            return Err(HolmError::InvalidInput {
+                what: "initial guess",
+                reason: format!(
+                    "{} knots for a {}-knot primitive",
+                    knots.len(),
+                    layout.knots()
+                ),
+            });
+        }
+        let poses = knots.iter().flat_map(|k| k.pose.to_array()).collect();
+        let velocities = knots.iter().flat_map(|k| k.velocity.to_array()).collect();
+        let durations = (0..2)
+            .map(|p| {
+                let upper = if primitive.phase_has_swing(p) {
+                    settings.swing_phase_max
+                } else {
+                    settings.contact_phase_max
+                };
+                (knots[(p + 1) * layout.n].t - knots[p * layout.n].t)
+                    .clamp(settings.phase_min, upper)
+            })
+            .collect();
+        let mut swings = Vec::new();
+        for hand in Hand::BOTH {
+            let pattern = primitive.patterns()[hand.index()];
+            let polar = |i: usize| {
+                let e = if hand == Hand::Left {
+                    &knots[i].left
+                } else {
+                    &knots[i].right
+                };
+                [e.contact.beta, e.contact.r]
+            };
+            let mut values = Vec::new();
+            for i in layout.knots_with(pattern, KnotRole::Swing) {
+                let (a, b) = (i.saturating_sub(1), (i + 1).min(layout.knots() - 1));
+                let dt = knots[b].t - knots[a].t;
+                let [beta, r] = polar(i);
+                let ([beta_a, r_a], [beta_b, r_b]) = (polar(a), polar(b));
+                values.extend([beta, r, (beta_b - beta_a) / dt, (r_b - r_a) / dt]);
+            }
+            if !values.is_empty() {
+                swings.push((set_name("swing", hand), values));
+            }
+        }
+        let mut variables = self.transcription.composite.variables_mut();
+        variables.set_initial("pose", poses)?;
+        variables.set_initial("vel", velocities)?;
+        variables.set_initial("T", durations)?;
+        for (name, values) in swings {
+            variables.set_initial(&name, values)?;
+        }
+        Ok(())
+    }
+
     /// The NLP, e.g. for IPOPT's derivative checker.
     pub fn nlp_mut(&mut self) -> &mut Composite {
         &mut self.transcription.composite
@@ -216,11 +319,70 @@ impl HolmPrimitive {
 
 /// An unused hand: reported as a swing with zero force at the object's centre (r = 0), so no
 /// consumer can mistake it for a contact; the verifier skips it.
-fn idle_hand(pose: &Pose<f64>) -> EndEffector {
+pub(crate) fn idle_hand(pose: &Pose<f64>) -> EndEffector {
     EndEffector {
         phase: Phase::Swing,
         contact: PolarContact::new(0.0, 0.0),
         point: [pose.x, pose.z],
         force: [0.0, 0.0],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::PrimitiveKind;
+
+    fn built(kind: PrimitiveKind) -> HolmPrimitive {
+        let primitive = Primitive::new(kind, Hand::Right);
+        let task = crate::benchmark::task(&primitive, 0).unwrap();
+        HolmPrimitive::new(primitive, Settings::default(), &task).unwrap()
+    }
+
+    #[test]
+    fn only_a_hand_that_makes_contact_can_have_its_landing_fixed() {
+        let mut making = built(PrimitiveKind::CntSw2Cnt);
+        making.fix_contact(Hand::Right, 1.25).unwrap();
+        let set = making.transcription.composite.variables().set("beta_right");
+        let set = set.unwrap();
+        assert_eq!((set.lower(), set.upper()), (&[1.25][..], &[1.25][..]));
+        making.free_contact(Hand::Right, 1.0, 1.5).unwrap();
+        let set = making.transcription.composite.variables().set("beta_right");
+        assert_eq!(set.unwrap().upper(), &[1.5]);
+        assert!(making.free_contact(Hand::Right, 1.5, 1.0).is_err());
+        // The holding hand's contact comes from the task.
+        assert!(matches!(
+            making.fix_contact(Hand::Left, 0.0),
+            Err(HolmError::TaskMismatch { .. })
+        ));
+        let mut holding = built(PrimitiveKind::CntCnt);
+        assert!(holding.fix_contact(Hand::Right, 0.0).is_err());
+    }
+
+    #[test]
+    fn a_seed_must_have_the_primitive_s_knots() {
+        let mut holm = built(PrimitiveKind::CntCnt);
+        let vars = holm.transcription.composite.variables();
+        let mut x = vec![0.0; vars.len()];
+        for (name, value) in [("T", 1.5), ("pose", 0.3)] {
+            let range = vars.range(name).unwrap();
+            x[range].fill(value);
+        }
+        let mut plan = holm.plan(&x).unwrap();
+        holm.seed_from_plan(&plan).unwrap();
+        let vars = holm.transcription.composite.variables();
+        assert!(
+            vars.set("pose")
+                .unwrap()
+                .initial()
+                .iter()
+                .all(|v| *v == 0.3)
+        );
+        assert_eq!(vars.set("T").unwrap().initial(), [1.5, 1.5]);
+        plan.knots.pop();
+        assert!(matches!(
+            holm.seed_from_plan(&plan),
+            Err(HolmError::InvalidInput { .. })
+        ));
     }
 }

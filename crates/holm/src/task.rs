@@ -157,6 +157,24 @@ impl Default for Weights {
     }
 }
 
+/// A corridor around a segment's straight path from start to goal pose: every knot between the
+/// first and the last lies within `position` (m) of the box spanned by the start and goal
+/// positions and within `angle` (rad) of the orientation range between start and goal.
+///
+/// Why: in the bilevel loop a primitive realizes one transition of the outer level's discrete
+/// path, whose rules (reach, balance, single-hand holds) were checked at the discrete
+/// orientations only. Without a bound the partner's spring can swing the object far past them
+/// (122 deg and 258 mm off the nominal pose on the box task) into states no rule vouches for.
+/// The corridor still lets the inner level depart from the discrete path, e.g. turn against
+/// the goal first (Fig. 16), by up to `angle`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Corridor {
+    /// Translation margin (m).
+    pub position: f64,
+    /// Orientation margin (rad).
+    pub angle: f64,
+}
+
 /// Structure and limits fixed when a primitive is built.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
@@ -184,6 +202,12 @@ pub struct Settings {
     pub max_swing_radius: f64,
     /// Largest polar angular rate of a swinging hand (rad/s).
     pub max_swing_rate: f64,
+    /// Per-hand workspace boxes `[x_min, x_max, z_min, z_max]` (m), indexed by
+    /// [`crate::Hand::index`], in addition to `workspace` (eq. 14 per arm): e.g. the outer
+    /// level's reach boxes of each arm. `None`: both hands share `workspace` only.
+    pub hand_workspaces: Option<[[f64; 4]; 2]>,
+    /// Bounds on the intermediate knots' poses around the start-goal path; `None`: unbounded.
+    pub corridor: Option<Corridor>,
     /// Cost weights.
     pub weights: Weights,
 }
@@ -201,12 +225,27 @@ impl Default for Settings {
             min_clearance: 0.01,
             max_swing_radius: 1.0,
             max_swing_rate: 4.0,
+            hand_workspaces: None,
+            corridor: None,
             weights: Weights::default(),
         }
     }
 }
 
 impl Settings {
+    /// The box a hand's world position must stay in: `workspace`, intersected with the hand's
+    /// own box if there is one.
+    pub fn hand_workspace(&self, hand: crate::Hand) -> [f64; 4] {
+        let [x0, x1, z0, z1] = self.workspace;
+        match self.hand_workspaces {
+            None => self.workspace,
+            Some(boxes) => {
+                let [a0, a1, b0, b1] = boxes[hand.index()];
+                [x0.max(a0), x1.min(a1), z0.max(b0), z1.min(b1)]
+            }
+        }
+    }
+
     /// Rejects sizes and limits that cannot form a problem.
     pub fn validate(&self) -> Result<(), HolmError> {
         let bad = |reason: String| HolmError::InvalidInput {
@@ -240,9 +279,21 @@ impl Settings {
         if self.phase_min >= self.contact_phase_max.min(self.swing_phase_max) {
             return Err(bad("phase_min must be below both phase maxima".into()));
         }
-        let [x0, x1, z0, z1] = self.workspace;
-        if !(x0 < x1 && z0 < z1) {
-            return Err(bad(format!("workspace {:?} is empty", self.workspace)));
+        for hand in crate::Hand::BOTH {
+            let [x0, x1, z0, z1] = self.hand_workspace(hand);
+            if !(x0 < x1 && z0 < z1) {
+                return Err(bad(format!(
+                    "the {} hand's workspace {:?} (within {:?}) is empty",
+                    hand.name(),
+                    [x0, x1, z0, z1],
+                    self.workspace
+                )));
+            }
+        }
+        if let Some(c) = self.corridor
+            && !(c.position >= 0.0 && c.angle >= 0.0)
+        {
+            return Err(bad(format!("corridor margins {c:?} must be >= 0")));
         }
         let w = self.weights;
         if [w.goal, w.path, w.force, w.smoothness]

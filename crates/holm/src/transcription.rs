@@ -29,7 +29,7 @@ use crate::workspace::{SurfaceHandPosition, SwingHandPosition};
 
 /// Bound on contact and swing angles: two turns either way, far beyond any primitive's motion,
 /// only there so the angle cannot run away on a circle where every angle is equivalent.
-const ANGLE_BOUND: f64 = 2.0 * TAU;
+pub(crate) const ANGLE_BOUND: f64 = 2.0 * TAU;
 
 /// Names of the variable sets of one hand.
 pub(crate) fn set_name(kind: &str, hand: Hand) -> String {
@@ -254,8 +254,8 @@ impl Transcription {
             )));
             names.push(name);
 
-            // Eq. 14 on the surface.
-            let [x0, x1, z0, z1] = settings.workspace;
+            // Eq. 14 on the surface, per arm.
+            let [x0, x1, z0, z1] = settings.hand_workspace(hand);
             let name = format!("workspace_contact_{}", hand.name());
             let stages = on_surface
                 .iter()
@@ -510,6 +510,15 @@ impl Transcription {
             let mut upper: Vec<f64> = (0..3 * knots).map(|k| limit[k % 3]).collect();
             lower[..3].copy_from_slice(&start);
             upper[..3].copy_from_slice(&start);
+            if let (Some(corridor), "pose") = (self.settings.corridor, set) {
+                let margin = [corridor.position, corridor.position, corridor.angle];
+                for i in 1..knots - 1 {
+                    for c in 0..3 {
+                        lower[3 * i + c] = start[c].min(goal[c]) - margin[c];
+                        upper[3 * i + c] = start[c].max(goal[c]) + margin[c];
+                    }
+                }
+            }
             for c in 0..3 {
                 lower[3 * knots - 3 + c] = goal[c] - bands[k][c];
                 upper[3 * knots - 3 + c] = goal[c] + bands[k][c];
@@ -606,5 +615,92 @@ impl Transcription {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::Corridor;
+    use dcm_model::Pose;
+    use dcm_nlp::SparseNlp;
+
+    fn cnt_cnt(settings: Settings) -> (Transcription, Task) {
+        let primitive = Primitive::new(crate::PrimitiveKind::CntCnt, Hand::Left);
+        let mut task = crate::benchmark::task(&primitive, 0).unwrap();
+        task.start = Pose::new(0.0, 1.0, 0.2);
+        task.goal = Pose::new(0.1, 1.0, 0.8);
+        (
+            Transcription::build(primitive, settings, &task).unwrap(),
+            task,
+        )
+    }
+
+    #[test]
+    fn the_corridor_bounds_every_inner_knot_around_start_and_goal() {
+        let corridor = Corridor {
+            position: 0.05,
+            angle: 0.3,
+        };
+        let settings = Settings {
+            corridor: Some(corridor),
+            ..Settings::default()
+        };
+        let (t, task) = cnt_cnt(settings);
+        let set = t.composite.variables().set("pose").unwrap();
+        let knots = t.layout.knots();
+        for i in 1..knots - 1 {
+            let lower = &set.lower()[3 * i..3 * i + 3];
+            let upper = &set.upper()[3 * i..3 * i + 3];
+            assert_eq!(lower, [-0.05, 0.95, 0.2 - 0.3]);
+            assert_eq!(upper, [0.1 + 0.05, 1.05, 0.8 + 0.3]);
+        }
+        // First knot fixed at the start, last in the goal band.
+        assert_eq!(&set.lower()[..3], task.start.to_array());
+        let band = task.goal_tolerance.bands()[0];
+        assert!((set.upper()[3 * knots - 1] - (0.8 + band[2])).abs() < 1e-15);
+        // Without a corridor the inner knots are free.
+        let (free, _) = cnt_cnt(Settings::default());
+        let set = free.composite.variables().set("pose").unwrap();
+        assert!(
+            set.lower()[3..3 * knots - 3]
+                .iter()
+                .all(|v| *v == f64::NEG_INFINITY)
+        );
+    }
+
+    #[test]
+    fn each_hand_keeps_to_its_own_box_within_the_shared_one() {
+        let settings = Settings {
+            workspace: [-1.0, 1.0, 0.0, 2.0],
+            hand_workspaces: Some([[0.0, 0.4, 0.7, 2.5], [-0.4, 0.0, -1.0, 1.6]]),
+            ..Settings::default()
+        };
+        assert_eq!(settings.hand_workspace(Hand::Left), [0.0, 0.4, 0.7, 2.0]);
+        assert_eq!(settings.hand_workspace(Hand::Right), [-0.4, 0.0, 0.0, 1.6]);
+        let (t, _) = cnt_cnt(settings);
+        let m = t.composite.num_constraints();
+        let (mut lower, mut upper) = (vec![0.0; m], vec![0.0; m]);
+        t.composite.constraint_bounds(&mut lower, &mut upper);
+        let rows = t
+            .composite
+            .constraint_rows("workspace_contact_left")
+            .unwrap();
+        assert_eq!(&lower[rows.start..rows.start + 2], [0.0, 0.7]);
+        assert_eq!(&upper[rows.start..rows.start + 2], [0.4, 2.0]);
+        // Boxes that do not overlap the shared one leave a hand nowhere to be.
+        let disjoint = Settings {
+            hand_workspaces: Some([[1.5, 2.0, 0.0, 1.0], [-0.4, 0.0, 0.0, 1.6]]),
+            ..settings
+        };
+        assert!(disjoint.validate().is_err());
+        let negative = Settings {
+            corridor: Some(Corridor {
+                position: -0.1,
+                angle: 0.1,
+            }),
+            ..Settings::default()
+        };
+        assert!(negative.validate().is_err());
     }
 }

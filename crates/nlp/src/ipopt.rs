@@ -17,6 +17,7 @@ use std::time::Instant;
 use ipopt_sys as sys;
 
 use crate::error::NlpError;
+use crate::linear_solver;
 use crate::options::{HessianMode, IpoptOptions, OptionValue};
 use crate::problem::SparseNlp;
 use crate::snapshot::ProblemSnapshot;
@@ -90,6 +91,7 @@ impl IpoptSolver {
         observer: Option<trampolines::Observer<'_>>,
     ) -> Result<Solution, NlpError> {
         let started = Instant::now();
+        problem.prepare_solve();
         let snapshot = ProblemSnapshot::capture(problem)?;
         if let Some(start) = warm_start {
             check_warm_start(start, &snapshot)?;
@@ -97,7 +99,7 @@ impl IpoptSolver {
 
         let _serial = IPOPT_LOCK.lock().unwrap_or_else(PoisonError::into_inner);
         let app = Application::create()?;
-        self.apply_options(&app, warm_start.is_some())?;
+        self.apply_options(&app, warm_start.is_some(), snapshot.n, snapshot.m)?;
         // SAFETY: app.ptr is a live problem; the callback has the signature ipopt-sys expects.
         unsafe { sys::cnlp_set_intermediate_callback(app.ptr, Some(trampolines::intermediate)) };
 
@@ -167,7 +169,13 @@ impl IpoptSolver {
         })
     }
 
-    fn apply_options(&self, app: &Application, warm: bool) -> Result<(), NlpError> {
+    fn apply_options(
+        &self,
+        app: &Application,
+        warm: bool,
+        n: usize,
+        m: usize,
+    ) -> Result<(), NlpError> {
         let o = &self.options;
         let hessian = match o.hessian {
             HessianMode::Exact => "exact",
@@ -179,6 +187,9 @@ impl IpoptSolver {
         app.set("tol", &OptionValue::Num(o.tolerance))?;
         app.set("max_iter", &OptionValue::Int(o.max_iterations))?;
         app.set("hessian_approximation", &OptionValue::Str(hessian.into()))?;
+        if let Some(solver) = linear_solver::ipopt_choice(o.linear_solver, n, m) {
+            app.set("linear_solver", &OptionValue::Str(solver.into()))?;
+        }
         if warm {
             app.set("warm_start_init_point", &OptionValue::Str("yes".into()))?;
             for push in [

@@ -1,5 +1,7 @@
 //! IPOPT settings: the few this project tunes by name plus a pass-through for any other.
 
+use crate::linear_solver::LinearSolver;
+
 /// Which Hessian of the Lagrangian IPOPT uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum HessianMode {
@@ -46,6 +48,8 @@ pub struct IpoptOptions {
     pub print_level: i32,
     /// Exact or limited-memory Hessian (`hessian_approximation`).
     pub hessian: HessianMode,
+    /// The KKT solver (`linear_solver`).
+    pub linear_solver: LinearSolver,
     extra: Vec<(String, OptionValue)>,
 }
 
@@ -56,6 +60,7 @@ impl Default for IpoptOptions {
             max_iterations: 3000,
             print_level: 0,
             hessian: HessianMode::Exact,
+            linear_solver: LinearSolver::Automatic,
             extra: Vec::new(),
         }
     }
@@ -86,7 +91,14 @@ impl IpoptOptions {
         self
     }
 
-    /// Adds any IPOPT string option.
+    /// Chooses the KKT solver.
+    pub fn linear_solver(mut self, solver: LinearSolver) -> Self {
+        self.linear_solver = solver;
+        self
+    }
+
+    /// Adds any IPOPT string option. Never pass `linear_solver pardiso` here: IPOPT exits the
+    /// process if it cannot load a Pardiso library; [`LinearSolver`] loads `dcm-kkt` safely.
     pub fn string(mut self, name: impl Into<String>, value: impl Into<String>) -> Self {
         self.extra
             .push((name.into(), OptionValue::Str(value.into())));

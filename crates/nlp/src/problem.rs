@@ -90,6 +90,11 @@ impl FromIterator<(usize, usize)> for SparsityPattern {
 /// bounds for equalities. Evaluation methods take `&mut self` so an implementation may cache
 /// work shared between f, g and their derivatives at the same `x`.
 pub trait SparseNlp {
+    /// Called once before every solve, before sizes, bounds and patterns are read: a problem
+    /// whose sparsity depends on parameters changed since the last solve settles it here. The
+    /// default does nothing.
+    fn prepare_solve(&mut self) {}
+
     /// Number of variables n.
     fn num_variables(&self) -> usize;
 

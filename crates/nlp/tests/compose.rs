@@ -546,3 +546,107 @@ fn pendulum_solve_time() {
     );
     assert!(times[0] > 0.0 && per_round > 0.0);
 }
+
+/// `k z0 z1 + z4 (z2 + z3)^2 + sin(z4)` per stage: nonlinear in few pairs of arguments, with a
+/// parameter `k` that decides whether the (z0, z1) entry exists at all.
+struct Sparse {
+    k: f64,
+}
+
+impl LocalFunction<5, 1> for Sparse {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, z: &SVector<D, 5>) -> SVector<D, 1> {
+        let s = z[2] + z[3];
+        SVector::from([z[0] * z[1] * self.k + z[4] * s * s + z[4].sin()])
+    }
+}
+
+#[test]
+fn seeded_columns_give_the_dense_local_hessian() {
+    use dcm_nlp::compose::{hessian_seeds, local_weighted_hessian, local_weighted_hessian_columns};
+    let f = Sparse { k: 1.5 };
+    // (z0, z1) needs z0 or z1; every entry of z2, z3 involves z4 except (z2, z3), (z2, z2)
+    // and (z3, z3): the cover needs z4 and one of z0/z1 and z2, z3.
+    let seeds = hessian_seeds(&f);
+    let z = SVector::from([0.3, -0.7, 1.1, 0.4, -0.2]);
+    let w = SVector::from([1.7]);
+    let dense = local_weighted_hessian(&f, &z, &w);
+    match seeds {
+        Some(seeds) => {
+            let seeded = local_weighted_hessian_columns(&f, &z, &w, &seeds);
+            assert!((seeded - dense).amax() <= 1e-14, "{seeded} vs {dense}");
+        }
+        None => {
+            // Too many seeds for this small function: the dense duals are used.
+            assert!(dense[(4, 2)] != 0.0);
+        }
+    }
+    // A function linear in all but one argument needs one seed.
+    let g = Sparse { k: 0.0 };
+    let one = SVector::from([1.0]);
+    let z2 = SVector::from([0.0, 0.0, 0.0, 0.0, 0.9]);
+    let dense = local_weighted_hessian(&g, &z2, &one);
+    assert!((dense[(4, 4)] + 0.9_f64.sin()).abs() <= 1e-15);
+    let all: Vec<usize> = (0..5).collect();
+    let seeded = local_weighted_hessian_columns(&g, &z, &one, &all);
+    assert!((seeded - local_weighted_hessian(&g, &z, &one)).amax() <= 1e-14);
+}
+
+fn sparse_composite(k: f64) -> (Composite, ConstraintHandle<StageConstraints<Sparse, 5, 1>>) {
+    let mut b = CompositeBuilder::new();
+    b.add_variables(VariableSet::new("z", 15)).unwrap();
+    let stages = (0..3)
+        .map(|s| [5 * s, 5 * s + 1, 5 * s + 2, 5 * s + 3, 5 * s + 4])
+        .collect();
+    let map = StageMap::new(vec!["z".into()], [0; 5], stages).unwrap();
+    let handle = b.add_constraint(
+        StageConstraints::new(
+            "sparse",
+            Sparse { k },
+            map,
+            SVector::from([f64::NEG_INFINITY]),
+            SVector::from([1.0]),
+        )
+        .unwrap(),
+    );
+    (b.build().unwrap(), handle)
+}
+
+/// The structural zeros of the local blocks leave the Hessian pattern before a solve; the
+/// remaining entries still give the exact Hessian (finite differences see every entry,
+/// including dropped ones), and a parameter that creates an entry brings it back.
+#[test]
+fn structural_zeros_leave_the_pattern_and_return_with_the_parameter() {
+    let (mut problem, handle) = sparse_composite(0.0);
+    let full = problem.hessian_pattern().len();
+    assert_eq!(full, 3 * 15);
+    problem.prepare_solve();
+    // Per stage: (z2,z2), (z3,z2), (z3,z3), (z4,z2), (z4,z3), (z4,z4).
+    assert_eq!(problem.hessian_pattern().len(), 3 * 6);
+    check_against_finite_differences(&mut problem, 5);
+
+    problem.constraint_mut(handle).unwrap().function_mut().k = 2.0;
+    assert_eq!(problem.hessian_pattern().len(), full);
+    problem.prepare_solve();
+    assert_eq!(problem.hessian_pattern().len(), 3 * 7);
+    check_against_finite_differences(&mut problem, 6);
+
+    // And the pendulum, whose defects are nonlinear only through sin(theta).
+    let (mut pendulum, _) = pendulum(PI);
+    let before = pendulum.hessian_pattern().len();
+    pendulum.prepare_solve();
+    assert!(pendulum.hessian_pattern().len() < before);
+    check_against_finite_differences(&mut pendulum, 12);
+}
+
+#[test]
+fn prepared_evaluations_do_not_allocate() {
+    let (mut problem, _) = pendulum(PI);
+    problem.prepare_solve();
+    let (n, m) = (problem.num_variables(), problem.num_constraints());
+    let x: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+    let lambda = vec![0.3; m];
+    let mut hess = vec![0.0; problem.hessian_pattern().len()];
+    let before = allocations();
+    problem.hessian_values(&x, 1.0, &lambda, &mut hess).unwrap();
+    assert_eq!(allocations() - before, 0);
+}

@@ -21,6 +21,9 @@ pub enum PlannerError {
     /// The discrete path contains a transition no HOLM primitive realizes.
     #[error("step {step}: {reason}")]
     Unsupported { step: usize, reason: String },
+    /// The state the stream reached maps to no discrete node the outer level can start from.
+    #[error("no discrete start: {reason}")]
+    NoDiscreteStart { reason: String },
     /// Bad input to a planner function.
     #[error("invalid {what}: {reason}")]
     InvalidInput { what: &'static str, reason: String },

@@ -3,14 +3,18 @@
 //! ([`segment`]), and the segments are solved in order by the inner level ([`stream`]). Each
 //! segment starts from the state the previous one actually reached, and the results come out
 //! one by one (receding horizon: execution can start with the first). IPOPT starts from a
-//! quintic interpolation of the discrete transition ([`fallback`]); a segment it cannot solve
-//! (or whose plan fails the verifier) is replaced by that interpolation, marked as such.
-//! [`concat`] joins the segment plans into one plan without jumps.
+//! quintic interpolation of the discrete transition ([`fallback`]). [`concat`] joins the
+//! segment plans into one plan without jumps.
 //!
-//! Not yet here: re-searching from the node reached when the inner level changes the
-//! structure of the motion or finds a transition infeasible (the sliding window of Sec. V);
-//! a change is detected and reported per segment, not acted on.
+//! When the inner level finds a transition infeasible or ends a segment at another discrete
+//! contact than planned, the outer level searches again from the node reached and the new
+//! segments replace the rest (the sliding window of Sec. V); only when no other path exists is
+//! a segment replaced by its interpolation, marked as such. [`SegmentStream::replan`] starts a
+//! new search with a new goal and partner from the end of the segments handed out. The outer
+//! level is given the inner level's partner model ([`outer_params`]), so that the regrasps it
+//! plans are ones the inner level can hold.
 
+pub mod baseline;
 pub mod concat;
 pub mod error;
 pub mod fallback;
@@ -20,7 +24,7 @@ pub mod stream;
 pub use concat::{Continuity, boundary_jumps, concatenate};
 pub use error::PlannerError;
 pub use fallback::{fallback_plan, quintic};
-pub use segment::{HandState, Segment, nearest_branch, segments};
+pub use segment::{HandState, Segment, nearest_branch, segments, segments_with_runs};
 pub use stream::{
-    PlannerConfig, SegmentResult, SegmentStatus, SegmentStream, plan, segment_solver,
+    PlannerConfig, SegmentResult, SegmentStatus, SegmentStream, outer_params, plan, segment_solver,
 };

@@ -22,12 +22,26 @@ pub struct Segment {
     pub goal_phi: f64,
     /// The discrete contacts at the target step `[left, right]`.
     pub goal_contacts: [StepContact; 2],
+    /// Which outer-level search produced the path `from_step` and `to_step` index into (0 for
+    /// the first; re-searches and replans count up).
+    pub search: usize,
 }
 
 /// The segments of `path` in execution order. A transition where both hands swing at once has
 /// no HOLM primitive (every swing is accompanied by a contact of the agent, Sec. V-B) and is
 /// rejected.
 pub fn segments(path: &DyadicPlan) -> Result<Vec<Segment>, PlannerError> {
+    segments_with_runs(path, usize::MAX)
+}
+
+/// [`segments`] with at most `max_rotation_steps` rotations merged into one Cnt&Cnt segment
+/// (at least 1). Why a bound: a Cnt&Cnt primitive has a fixed number of knots however far it
+/// turns, so a long run spreads them thin; on the box, runs of 120-150 deg converged with a
+/// re-integration error of 11-15 mm, beyond the verifier's 10 mm, while runs of 60 deg pass.
+pub fn segments_with_runs(
+    path: &DyadicPlan,
+    max_rotation_steps: usize,
+) -> Result<Vec<Segment>, PlannerError> {
     let mut out: Vec<Segment> = Vec::new();
     for (k, step) in path.steps.iter().enumerate().skip(1) {
         let goal_contacts = [step.left, step.right];
@@ -41,11 +55,14 @@ pub fn segments(path: &DyadicPlan) -> Result<Vec<Segment>, PlannerError> {
             to_step: k,
             goal_phi: step.phi,
             goal_contacts,
+            search: 0,
         };
         match transition {
             Transition::Rotate => match out.last_mut() {
                 Some(last)
-                    if last.primitive.kind == PrimitiveKind::CntCnt && last.to_step == k - 1 =>
+                    if last.primitive.kind == PrimitiveKind::CntCnt
+                        && last.to_step == k - 1
+                        && last.to_step - last.from_step < max_rotation_steps =>
                 {
                     last.to_step = k;
                     last.goal_phi = step.phi;

@@ -23,5 +23,6 @@ pub use dijkstra::{Distances, dijkstra};
 pub use dyadic::{
     ContactSet, DyadicGoal, DyadicParams, DyadicPlan, DyadicProblem, DyadicState, DyadicTask,
     HandLimits, PlanStep, PlaneBox, StepContact, Transition, Violation, build_problem, plan_path,
+    plan_path_avoiding,
 };
 pub use error::{PlanError, SearchError};

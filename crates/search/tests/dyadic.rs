@@ -256,3 +256,54 @@ fn bad_tasks_are_clear_errors() {
         })
     ));
 }
+
+#[test]
+fn with_the_partner_torque_as_a_load_one_hand_must_cancel_it() {
+    let object = paper_box();
+    let strict = DyadicParams {
+        partner_torque_load: true,
+        // No unbalanced torque allowed: the holding hand's pivot torque must cancel the
+        // partner's 15 x pi/2 = 23.6 N m exactly.
+        max_pivot_lever: 0.0,
+        ..DyadicParams::default()
+    };
+    let task = box_task(&object);
+    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
+    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU)) as u16;
+    let (centre, left_corner) = (at(0.0, -0.18), at(-0.252, -0.18));
+    let (loaded, _) = build_problem(&object, &leader(), &strict, &task).unwrap();
+    let (free, _) = build_problem(&object, &leader(), &DyadicParams::default(), &task).unwrap();
+    // Under the centre: no pivot torque at all, so it holds only when the partner's torque is
+    // no load.
+    assert_eq!(free.single_hand_holds(0, centre), Some(true));
+    assert_eq!(loaded.single_hand_holds(0, centre), Some(false));
+    // Under the corner at y = -0.252 m a hand carrying the 98.1 N weight pivots with
+    // -24.7 N m, within the friction cone's and the partner's 24.5 N of slack of -23.6 N m.
+    assert_eq!(loaded.single_hand_holds(0, left_corner), Some(true));
+    // The mirrored corner turns the other way: it would add to the partner's pull.
+    assert_eq!(loaded.single_hand_holds(0, at(0.252, -0.18)), Some(false));
+    // A follower exerts no torque: the rule is the strict one either way.
+    let (follow, _) = build_problem(&object, &follower(), &strict, &task).unwrap();
+    assert_eq!(follow.single_hand_holds(0, centre), Some(true));
+    assert_eq!(follow.single_hand_holds(0, left_corner), Some(false));
+}
+
+#[test]
+fn a_forbidden_transition_is_avoided_at_no_lower_cost() {
+    let object = paper_box();
+    let params = arm_limits();
+    let task = box_task(&object);
+    let first = plan_path(&object, &follower(), &params, &task).unwrap();
+    let edge = (first.steps[0].state, first.steps[1].state);
+    let second =
+        dcm_search::plan_path_avoiding(&object, &follower(), &params, &task, &[edge]).unwrap();
+    assert!(
+        second
+            .steps
+            .windows(2)
+            .all(|w| (w[0].state, w[1].state) != edge)
+    );
+    assert_eq!(second.steps[0].state, edge.0);
+    assert!(second.cost >= first.cost - 1e-12);
+    assert!((second.steps.last().unwrap().phi - FRAC_PI_2).abs() < 1e-12);
+}

@@ -1,5 +1,7 @@
 //! Benchmarks of the planner's levels, each a subcommand: `bench holm [--json]` prints the HOLM
-//! table (Table I), `bench ik [--json]` the whole-body IK figures. Run with `--release`.
+//! table (Table I), `bench ik [--json]` the whole-body IK figures, `bench bilevel [--json]` the
+//! bilevel table (Table II, see `dcm_hil::table2`), `bench replan [--json]` the replanning times
+//! after a goal change (see `dcm_hil::replan_bench`). Run with `--release`.
 
 use clap::{Parser, Subcommand};
 use dcm_holm::benchmark::{benchmark_primitive, measure};
@@ -32,6 +34,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Bilevel planner (Table II): box tasks grouped by |delta phi|, partner model on.
+    Bilevel {
+        /// Print a JSON array instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Tasks per group (at least 10 for the table).
+        #[arg(long, default_value_t = 10)]
+        tasks: usize,
+        /// Print every task's outcome (to stderr).
+        #[arg(long)]
+        verbose: bool,
+        /// Use a follower in rotation carrying half the weight instead of the scenario's gains.
+        #[arg(long)]
+        follower: bool,
+    },
+    /// Replanning after a goal change: box 150 -> -55 deg, cylinder 90 -> 180 deg.
+    Replan {
+        /// Print a JSON array instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -42,7 +65,112 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             exact_only,
         } => holm(json, verbose, exact_only),
         Command::Ik { json } => ik(json),
+        Command::Bilevel {
+            json,
+            tasks,
+            verbose,
+            follower,
+        } => bilevel(json, tasks, verbose, follower),
+        Command::Replan { json } => replan(json),
     }
+}
+
+fn replan(json: bool) -> Result<(), Box<dyn std::error::Error>> {
+    let mut outcomes = Vec::new();
+    for case in &dcm_hil::replan_bench::CASES {
+        match dcm_hil::replan_bench::run_case(case) {
+            Ok(outcome) => outcomes.push(outcome),
+            // One case failing leaves the others to measure.
+            Err(err) => eprintln!("error: {err}"),
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&outcomes)?);
+        return Ok(());
+    }
+    println!(
+        "{:<30} {:>9} {:>9} {:>9} {:>7} {:>7} {:>9} {:>10}",
+        "case", "takeover", "first s", "full s", "before", "after", "converged", "new goal"
+    );
+    for o in &outcomes {
+        println!(
+            "{:<30} {:>9.2} {:>9.3} {:>9.3} {:>7} {:>7} {:>9} {:>10}",
+            o.case,
+            o.takeover_s,
+            o.first_segment_s,
+            o.full_s,
+            o.segments_before,
+            o.segments_after,
+            o.all_converged,
+            if o.reaches_new_goal {
+                "reached"
+            } else {
+                "MISSED"
+            }
+        );
+    }
+    Ok(())
+}
+
+fn bilevel(
+    json: bool,
+    per_group: usize,
+    verbose: bool,
+    follower: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use dcm_hil::table2::{BenchPartner, SEED, rows, run_task, tasks};
+    let partner = if follower {
+        BenchPartner::Follower
+    } else {
+        BenchPartner::Scenario
+    };
+    let begun = std::time::Instant::now();
+    let mut outcomes = Vec::new();
+    for task in tasks(per_group, SEED, partner)? {
+        let outcome = run_task(&task);
+        if verbose {
+            eprintln!("{}", serde_json::to_string(&outcome)?);
+        }
+        outcomes.push(outcome);
+    }
+    let rows = rows(&outcomes);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "Table II (box, {partner:?} partner; counts: means, times: medians over the tasks that planned)"
+    );
+    println!(
+        "{:<5} {:>5} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10}",
+        "group",
+        "tasks",
+        "success",
+        "contacts",
+        "segments",
+        "graph",
+        "first [s]",
+        "per seg[s]",
+        "HOLM [s]",
+        "whole [s]"
+    );
+    for r in &rows {
+        println!(
+            "{:<5} {:>5} {:>7.0}% {:>8.1} {:>8.1} {:>8.0} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+            r.group,
+            r.tasks,
+            100.0 * r.success_rate,
+            r.contact_changes,
+            r.segments,
+            r.graph_size,
+            r.first_segment_s,
+            r.per_segment_s,
+            r.full_path_s,
+            r.full_path_baseline_s
+        );
+    }
+    println!("({:.1} s)", begun.elapsed().as_secs_f64());
+    Ok(())
 }
 
 fn ik(json: bool) -> Result<(), Box<dyn std::error::Error>> {

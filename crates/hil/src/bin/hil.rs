@@ -1,18 +1,47 @@
 //! `hil SCENARIO.toml`: run a scenario. Today this is the foundation's smoke run (see
 //! `dcm_hil::smoke`); it exits non-zero when the physics check fails.
+//!
+//! `hil plan SCENARIO.toml [--json FILE] [--plot FILE.svg]`: plan the scenario with the bilevel
+//! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
+//! exits non-zero when a segment fell back or failed the verifier, or the plan misses the goal.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::Parser;
+use clap::{Parser, Subcommand};
+use dcm_hil::planning::{PlanRun, run_plan};
+use dcm_hil::plot::fig16_svg;
 
 /// Run a dyadic collaborative manipulation scenario against the MuJoCo hardware stand-in.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(
+    version,
+    about,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// The scenario file (TOML, schema v1), e.g. scenarios/box_90deg.toml.
-    scenario: PathBuf,
+    #[arg(required = true)]
+    scenario: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Plan the scenario offline with the bilevel planner (outer A*, inner HOLM segments).
+    Plan {
+        /// The scenario file (TOML, schema v1).
+        scenario: PathBuf,
+        /// Write the joined plan, its segments and the timings as JSON to this file.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        /// Write phi(t) with the swing phases and the outer-level path as SVG (Fig. 16).
+        #[arg(long, value_name = "FILE.svg")]
+        plot: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -20,7 +49,20 @@ fn main() -> ExitCode {
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .with_writer(std::io::stderr)
         .init();
-    match run(&Args::parse()) {
+    let args = Args::parse();
+    let outcome = match (&args.command, &args.scenario) {
+        (
+            Some(Command::Plan {
+                scenario,
+                json,
+                plot,
+            }),
+            _,
+        ) => plan(scenario, json.as_deref(), plot.as_deref()),
+        (None, Some(scenario)) => smoke(scenario),
+        (None, None) => Err(anyhow::anyhow!("no scenario file given")),
+    };
+    match outcome {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::FAILURE,
         // One line, with its causes, as a user wants to read it (no backtrace).
@@ -31,11 +73,131 @@ fn main() -> ExitCode {
     }
 }
 
-/// Runs the scenario; `Ok(false)` when it ran but its physics check failed.
-fn run(args: &Args) -> anyhow::Result<bool> {
-    let scenario = dcm_scenario::Scenario::from_file(&args.scenario)?;
+/// Runs the smoke scene; `Ok(false)` when it ran but its physics check failed.
+fn smoke(path: &Path) -> anyhow::Result<bool> {
+    let scenario = dcm_scenario::Scenario::from_file(path)?;
     let report = dcm_hil::smoke::run(&scenario)
-        .with_context(|| format!("smoke run of {}", args.scenario.display()))?;
+        .with_context(|| format!("smoke run of {}", path.display()))?;
     println!("{report}");
     Ok(report.object_at_rest())
+}
+
+/// Plans the scenario, prints the summary and writes the requested files; `Ok(false)` when a
+/// segment fell back or failed the verifier, or the plan does not reach the goal.
+fn plan(path: &Path, json: Option<&Path>, plot: Option<&Path>) -> anyhow::Result<bool> {
+    // Refuse unusable output paths before spending time on planning.
+    for out in json.iter().chain(plot.iter()) {
+        refuse_directory(out)?;
+    }
+    let scenario = dcm_scenario::Scenario::from_file(path)?;
+    let run = run_plan(&scenario).with_context(|| format!("planning {}", path.display()))?;
+    print!("{}", summary(&scenario.name, &run));
+    if let Some(out) = json {
+        let text = serde_json::to_string_pretty(&run).context("encoding the plan as JSON")?;
+        write_file(out, &text)?;
+    }
+    if let Some(out) = plot {
+        let svg = fig16_svg(&run).context("drawing the plot")?;
+        write_file(out, &svg)?;
+    }
+    Ok(run.success)
+}
+
+fn refuse_directory(path: &Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        anyhow::bail!("{} is a directory, not a file to write", path.display());
+    }
+    Ok(())
+}
+
+fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
+    refuse_directory(path)?;
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// The printed report of a planned scenario.
+fn summary(name: &str, run: &PlanRun) -> String {
+    let first = run.paths.first();
+    let mut lines = vec![
+        format!("scenario        {name}"),
+        format!(
+            "outer level     {} steps, cost {:.3} m; {} search(es), {} nodes explored; first search {:.3} s",
+            first.map_or(0, |p| p.steps.len()),
+            first.map_or(f64::NAN, |p| p.cost),
+            run.searches,
+            run.explored_nodes,
+            run.search_s
+        ),
+        format!(
+            "start contacts  left {}, right {}",
+            run.start_contacts[0], run.start_contacts[1]
+        ),
+        format!("regrasps        {}", run.regrasps.len()),
+    ];
+    for r in &run.regrasps {
+        lines.push(format!(
+            "  {:<5} at {:>6.1} deg, in contact again at {:.2} s (segment {}): contacts {}/{} -> {}/{}",
+            r.hand,
+            r.phi.to_degrees(),
+            r.t,
+            r.segment,
+            r.from[0],
+            r.from[1],
+            r.to[0],
+            r.to[1]
+        ));
+    }
+    lines.push(format!("segments        {}", run.segments.len()));
+    lines.push(format!(
+        "  {:>2}  {:<11} {:<5} {:<9} {:>5} {:>9} {:>8}  {}",
+        "#", "kind", "hand", "status", "iters", "solve ms", "step ms", "t [s]"
+    ));
+    for s in &run.segments {
+        let status = match (s.converged, s.verified) {
+            (true, true) => "converged",
+            (true, false) => "unverified",
+            (false, _) => "FALLBACK",
+        };
+        let hand = if s.kind == "Cnt&Cnt" { "-" } else { s.hand };
+        let mut line = format!(
+            "  {:>2}  {:<11} {:<5} {:<9} {:>5} {:>9.1} {:>8.1}  {:.2}-{:.2}",
+            s.index,
+            s.kind,
+            hand,
+            status,
+            s.iterations,
+            s.solve_s * 1e3,
+            s.elapsed_s * 1e3,
+            s.start_s,
+            s.end_s
+        );
+        if let Some(reason) = &s.fallback_reason {
+            line.push_str(&format!("  ({reason})"));
+        }
+        lines.push(line);
+    }
+    let end = run.plan.knots.last().map_or(f64::NAN, |k| k.pose.phi);
+    lines.push(format!(
+        "timings         first segment {:.3} s, full path {:.3} s (inner level {:.3} s)",
+        run.first_segment_s, run.full_path_s, run.inner_s
+    ));
+    lines.push(format!(
+        "plan            {:.2} s long, ends at {:.1} deg for the goal {:.1} deg ({})",
+        run.plan.duration(),
+        end.to_degrees(),
+        run.goal.phi.to_degrees(),
+        if run.reaches_goal {
+            "reached"
+        } else {
+            "NOT reached"
+        }
+    ));
+    let failed = run.failed_segments();
+    let result = match (failed, run.reaches_goal) {
+        (0, true) => "every segment converged and verified".to_owned(),
+        (0, false) => "every segment converged and verified, but the plan misses the goal".into(),
+        (n, _) => format!("{n} segment(s) fell back or failed verification"),
+    };
+    lines.push(format!("result          {result}"));
+    lines.join("\n") + "\n"
 }

@@ -187,6 +187,8 @@ impl CompositeBuilder {
             jacobian_scratch: vec![0.0; jacobian.slots()],
             jacobian,
             hessian_scratch: vec![0.0; hessian.slots()],
+            hessian_full: vec![0.0; hessian.pattern.len()],
+            hessian_kept: None,
             hessian,
             cost_hessian_slots,
         })
@@ -375,6 +377,11 @@ pub struct Composite {
     jacobian_scratch: Vec<f64>,
     hessian: MergedPattern,
     hessian_scratch: Vec<f64>,
+    /// The merged Hessian's values before dropping structural zeros.
+    hessian_full: Vec<f64>,
+    /// The merged Hessian entries that are not structurally zero under the current
+    /// parameters ([`SparseNlp::prepare_solve`]); `None` keeps them all.
+    hessian_kept: Option<Vec<usize>>,
     cost_hessian_slots: usize,
 }
 
@@ -428,6 +435,8 @@ impl Composite {
         &mut self,
         handle: ConstraintHandle<C>,
     ) -> Result<&mut C, ComposeError> {
+        // New parameters may make structural zeros non-zero: keep all until the next solve.
+        self.hessian_kept = None;
         let set: Option<&mut dyn Any> = self
             .constraints
             .get_mut(handle.index)
@@ -441,6 +450,7 @@ impl Composite {
 
     /// Mutable access to a cost term's parameters; its structure must stay as built.
     pub fn cost_mut<C: CostTerm>(&mut self, handle: CostHandle<C>) -> Result<&mut C, ComposeError> {
+        self.hessian_kept = None;
         let term: Option<&mut dyn Any> = self
             .costs
             .get_mut(handle.index)
@@ -497,7 +507,13 @@ impl SparseNlp for Composite {
     }
 
     fn hessian_pattern(&self) -> SparsityPattern {
-        self.hessian.pattern.clone()
+        match &self.hessian_kept {
+            Some(kept) => kept
+                .iter()
+                .map(|&e| self.hessian.pattern.entries()[e])
+                .collect(),
+            None => self.hessian.pattern.clone(),
+        }
     }
 
     fn objective(&mut self, x: &[f64]) -> Result<f64, EvalError> {
@@ -550,6 +566,91 @@ impl SparseNlp for Composite {
     }
 
     fn hessian_values(
+        &mut self,
+        x: &[f64],
+        objective_factor: f64,
+        multipliers: &[f64],
+        values: &mut [f64],
+    ) -> Result<(), EvalError> {
+        let Some(kept) = self.hessian_kept.take() else {
+            return self.merged_hessian_values(x, objective_factor, multipliers, values);
+        };
+        let mut full = std::mem::take(&mut self.hessian_full);
+        let result = self.merged_hessian_values(x, objective_factor, multipliers, &mut full);
+        for (v, &entry) in values.iter_mut().zip(&kept) {
+            *v = full[entry];
+        }
+        self.hessian_full = full;
+        self.hessian_kept = Some(kept);
+        result
+    }
+
+    /// Local Hessian blocks are dense in their stage's arguments, but most functions are
+    /// linear in most of them (and IPOPT's KKT matrix, its fill and the factorization grow
+    /// with every structural zero). An entry is kept if it is non-zero at either of two
+    /// pseudo-random points with pseudo-random multipliers, evaluated with the current
+    /// parameters: for the analytic functions of a transcription an entry that vanishes there
+    /// vanishes identically (the chance of a non-zero entry hitting exact zero at a random
+    /// point is nil). If an evaluation fails, every entry is kept.
+    fn prepare_solve(&mut self) {
+        for set in &mut self.constraints {
+            set.prepare_solve();
+        }
+        for term in &mut self.costs {
+            term.prepare_solve();
+        }
+        self.hessian_kept = None;
+        let (n, m) = (self.registry.len(), self.num_constraints);
+        let mut start = vec![0.0; n];
+        self.initial_point(&mut start);
+        let mut random = Lcg(0x9e37_79b9_7f4a_7c15);
+        let mut nonzero = vec![false; self.hessian.pattern.len()];
+        let mut values = vec![0.0; self.hessian.pattern.len()];
+        for _ in 0..2 {
+            let x: Vec<f64> = start
+                .iter()
+                .map(|&x0| x0 + (1.0 + x0.abs()) * random.symmetric())
+                .collect();
+            let multipliers: Vec<f64> = (0..m).map(|_| 1.0 + 0.5 * random.symmetric()).collect();
+            if self
+                .merged_hessian_values(
+                    &x,
+                    1.0 + 0.5 * random.symmetric(),
+                    &multipliers,
+                    &mut values,
+                )
+                .is_err()
+            {
+                return;
+            }
+            for (keep, &v) in nonzero.iter_mut().zip(&values) {
+                *keep |= v != 0.0;
+            }
+        }
+        if nonzero.iter().all(|&k| k) {
+            return;
+        }
+        self.hessian_kept = Some((0..nonzero.len()).filter(|&e| nonzero[e]).collect());
+    }
+}
+
+/// Deterministic numbers for the structural-zero probe (a 64-bit LCG).
+struct Lcg(u64);
+
+impl Lcg {
+    /// The next number in [-1, 1).
+    fn symmetric(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        2.0 * ((self.0 >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    }
+}
+
+impl Composite {
+    /// Values of every entry of the merged Hessian pattern.
+    fn merged_hessian_values(
         &mut self,
         x: &[f64],
         objective_factor: f64,

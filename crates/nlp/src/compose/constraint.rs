@@ -45,6 +45,10 @@ pub trait ConstraintSet: Any {
     /// Number of rows of g this set contributes.
     fn rows(&self) -> usize;
 
+    /// Called before every solve, after the last parameter change: a set may choose here how
+    /// to evaluate its derivatives under the current parameters. The default does nothing.
+    fn prepare_solve(&mut self) {}
+
     /// Names of the variable sets it reads; term-local indices refer to this order.
     fn variables(&self) -> Vec<String>;
 

@@ -17,6 +17,10 @@ pub trait CostTerm: Any {
     /// Names of the variable sets it reads; term-local indices refer to this order.
     fn variables(&self) -> Vec<String>;
 
+    /// Called before every solve, after the last parameter change: a term may choose here
+    /// how to evaluate its derivatives under the current parameters. The default does nothing.
+    fn prepare_solve(&mut self) {}
+
     /// The term's value.
     fn value(&self, x: &VarSlices<'_>) -> Result<f64, EvalError>;
 

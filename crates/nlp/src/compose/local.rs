@@ -1,8 +1,8 @@
 //! Exact derivatives of small local functions (one knot, one interval, one constraint family)
 //! with num-dual: written once generically, evaluated with f64, first- or second-order duals.
 
-use nalgebra::{SMatrix, SVector};
-use num_dual::{Dual2SVec64, DualNum};
+use nalgebra::{Const, SMatrix, SVector, U1};
+use num_dual::{Dual2SVec64, Dual64, DualNum, DualSVec};
 
 /// A smooth map `R^N -> R^M` written once for every dual number type.
 ///
@@ -49,4 +49,92 @@ where
             .fold(Dual2SVec64::<N>::from(0.0), |acc, (gi, wi)| acc + *gi * *wi)
     };
     num_dual::hessian(weighted_sum, z).2
+}
+
+/// Columns `seeds` of `sum_i weights[i] * H_i(z)` (and, by symmetry, those rows), the rest
+/// zero: exact when every structurally non-zero entry lies in a seeded row or column.
+///
+/// One forward-over-forward pass per seed (`DualSVec<Dual64, N>`: an inner direction along
+/// the seed, the gradient outside) costs about `2 (N + 1)` numbers per operation, against
+/// `1 + N + N^2` for the second-order duals of [`local_weighted_hessian`]: for the typical
+/// transcription function, nonlinear in one or two of its arguments (a step length times
+/// states), one or two passes give the whole Hessian several times faster.
+pub fn local_weighted_hessian_columns<F, const N: usize, const M: usize>(
+    f: &F,
+    z: &SVector<f64, N>,
+    weights: &SVector<f64, M>,
+    seeds: &[usize],
+) -> SMatrix<f64, N, N>
+where
+    F: LocalFunction<N, M>,
+{
+    let mut hessian = SMatrix::<f64, N, N>::zeros();
+    for &j in seeds {
+        let args = SVector::<DualSVec<Dual64, N>, N>::from_fn(|i, _| {
+            let inner = Dual64::new(z[i], if i == j { 1.0 } else { 0.0 });
+            DualSVec::<Dual64, N>::from_re(inner).derivative(i)
+        });
+        let values = f.eval(&args);
+        let weighted = values.iter().zip(weights.iter()).fold(
+            DualSVec::<Dual64, N>::from_re(Dual64::from(0.0)),
+            |acc, (v, w)| acc + *v * *w,
+        );
+        let gradient = weighted.eps.unwrap_generic(Const::<N>, U1);
+        for i in 0..N {
+            let h = gradient[i].eps;
+            hessian[(i, j)] = h;
+            hessian[(j, i)] = h;
+        }
+    }
+    hessian
+}
+
+/// Seed columns for [`local_weighted_hessian_columns`]: a small vertex cover of the
+/// Hessian's sparsity, probed (like the composite's structural zeros) at a few
+/// pseudo-random points with pseudo-random weights and the function's current parameters.
+/// `None` when the probe fails or the cover is so large that the second-order duals are
+/// cheaper.
+pub fn hessian_seeds<F, const N: usize, const M: usize>(f: &F) -> Option<Vec<usize>>
+where
+    F: LocalFunction<N, M>,
+{
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    };
+    let mut nonzero = SMatrix::<bool, N, N>::from_element(false);
+    for _ in 0..3 {
+        let z = SVector::<f64, N>::from_fn(|_, _| 2.0 * next());
+        let weights = SVector::<f64, M>::from_fn(|_, _| 1.0 + 0.5 * next());
+        let h = local_weighted_hessian(f, &z, &weights);
+        for (flag, &v) in nonzero.iter_mut().zip(h.iter()) {
+            if !v.is_finite() {
+                return None;
+            }
+            *flag |= v != 0.0;
+        }
+    }
+    let mut seeds = Vec::new();
+    loop {
+        // The argument with the most uncovered non-zero entries in its row (the diagonal
+        // counts): greedy vertex cover.
+        let best = (0..N)
+            .filter(|i| !seeds.contains(i))
+            .map(|i| {
+                let count = (0..N)
+                    .filter(|&j| nonzero[(i, j)] && !seeds.contains(&j))
+                    .count();
+                (count, i)
+            })
+            .max();
+        match best {
+            Some((count, i)) if count > 0 => seeds.push(i),
+            _ => break,
+        }
+    }
+    // Second-order duals cost about (N + 1)^2 / 2 (N + 1) = (N + 1) / 2 seed passes.
+    (2 * seeds.len() < N + 1).then_some(seeds)
 }

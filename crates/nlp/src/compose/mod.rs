@@ -21,7 +21,10 @@ pub use composite::{Composite, CompositeBuilder, ConstraintHandle, CostHandle, V
 pub use constraint::{ConstraintSet, HessianBlock, JacobianBlock};
 pub use cost::CostTerm;
 pub use error::ComposeError;
-pub use local::{LocalFunction, local_jacobian, local_value, local_weighted_hessian};
+pub use local::{
+    LocalFunction, hessian_seeds, local_jacobian, local_value, local_weighted_hessian,
+    local_weighted_hessian_columns,
+};
 pub use stage::{StageConstraints, StageCost, StageMap};
 pub use variables::{VariableRegistry, VariableSet};
 pub use view::{BlockValues, VarSlices};

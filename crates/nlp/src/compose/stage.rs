@@ -6,7 +6,10 @@ use nalgebra::SVector;
 use super::constraint::{ConstraintSet, HessianBlock, JacobianBlock};
 use super::cost::CostTerm;
 use super::error::ComposeError;
-use super::local::{LocalFunction, local_jacobian, local_value, local_weighted_hessian};
+use super::local::{
+    LocalFunction, hessian_seeds, local_jacobian, local_value, local_weighted_hessian,
+    local_weighted_hessian_columns,
+};
 use super::variables::bounds_ordered;
 use super::view::{BlockValues, VarSlices};
 use crate::error::EvalError;
@@ -193,6 +196,9 @@ pub struct StageConstraints<F, const N: usize, const M: usize> {
     lower: SVector<f64, M>,
     upper: SVector<f64, M>,
     layout: StageLayout,
+    /// Seed columns for the local Hessian under the current parameters (see
+    /// [`hessian_seeds`]); `None`: second-order duals.
+    seeds: Option<Vec<usize>>,
 }
 
 impl<F: LocalFunction<N, M>, const N: usize, const M: usize> StageConstraints<F, N, M> {
@@ -240,6 +246,7 @@ impl<F: LocalFunction<N, M>, const N: usize, const M: usize> StageConstraints<F,
             lower,
             upper,
             layout,
+            seeds: None,
         }
     }
 
@@ -248,8 +255,10 @@ impl<F: LocalFunction<N, M>, const N: usize, const M: usize> StageConstraints<F,
         &self.function
     }
 
-    /// Mutable access to the parameters; the structure is unaffected.
+    /// Mutable access to the parameters; the structure is unaffected. The seed columns are
+    /// dropped (second-order duals) until the next [`ConstraintSet::prepare_solve`].
     pub fn function_mut(&mut self) -> &mut F {
+        self.seeds = None;
         &mut self.function
     }
 }
@@ -264,6 +273,10 @@ where
 
     fn rows(&self) -> usize {
         M * self.map.num_stages()
+    }
+
+    fn prepare_solve(&mut self) {
+        self.seeds = hessian_seeds(&self.function);
     }
 
     fn variables(&self) -> Vec<String> {
@@ -316,7 +329,11 @@ where
     ) -> Result<(), EvalError> {
         for (s, weights) in multipliers.chunks_exact(M).enumerate() {
             let weights = SVector::<f64, M>::from_column_slice(weights);
-            let hessian = local_weighted_hessian(&self.function, &self.map.gather(x, s), &weights);
+            let z = self.map.gather(x, s);
+            let hessian = match &self.seeds {
+                Some(seeds) => local_weighted_hessian_columns(&self.function, &z, &weights, seeds),
+                None => local_weighted_hessian(&self.function, &z, &weights),
+            };
             self.layout.write_hessian(s, &hessian, out);
         }
         Ok(())
@@ -330,6 +347,8 @@ pub struct StageCost<F, const N: usize> {
     function: F,
     map: StageMap<N>,
     layout: StageLayout,
+    /// As for [`StageConstraints`].
+    seeds: Option<Vec<usize>>,
 }
 
 impl<F: LocalFunction<N, 1>, const N: usize> StageCost<F, N> {
@@ -341,6 +360,7 @@ impl<F: LocalFunction<N, 1>, const N: usize> StageCost<F, N> {
             function,
             map,
             layout,
+            seeds: None,
         }
     }
 
@@ -349,8 +369,10 @@ impl<F: LocalFunction<N, 1>, const N: usize> StageCost<F, N> {
         &self.function
     }
 
-    /// Mutable access to the parameters; the structure is unaffected.
+    /// Mutable access to the parameters; the structure is unaffected. The seed columns are
+    /// dropped (second-order duals) until the next [`ConstraintSet::prepare_solve`].
     pub fn function_mut(&mut self) -> &mut F {
+        self.seeds = None;
         &mut self.function
     }
 }
@@ -365,6 +387,10 @@ where
 
     fn variables(&self) -> Vec<String> {
         self.map.variables.clone()
+    }
+
+    fn prepare_solve(&mut self) {
+        self.seeds = hessian_seeds(&self.function);
     }
 
     fn value(&self, x: &VarSlices<'_>) -> Result<f64, EvalError> {
@@ -397,7 +423,11 @@ where
     ) -> Result<(), EvalError> {
         let one = SVector::<f64, 1>::from_element(1.0);
         for s in 0..self.map.num_stages() {
-            let hessian = local_weighted_hessian(&self.function, &self.map.gather(x, s), &one);
+            let z = self.map.gather(x, s);
+            let hessian = match &self.seeds {
+                Some(seeds) => local_weighted_hessian_columns(&self.function, &z, &one, seeds),
+                None => local_weighted_hessian(&self.function, &z, &one),
+            };
             self.layout.write_hessian(s, &hessian, out);
         }
         Ok(())

@@ -15,7 +15,9 @@ pub mod rules;
 pub mod state;
 
 pub use contacts::{Contact, ContactSet};
-pub use plan::{DyadicPlan, DyadicTask, PlanStep, StepContact, build_problem, plan_path};
+pub use plan::{
+    DyadicPlan, DyadicTask, PlanStep, StepContact, build_problem, plan_path, plan_path_avoiding,
+};
 pub use problem::{DyadicGoal, DyadicProblem};
 pub use rules::{DyadicParams, HandLimits, PlaneBox, Violation};
 pub use state::{DyadicState, Transition};

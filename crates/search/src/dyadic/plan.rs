@@ -143,7 +143,22 @@ pub fn plan_path(
     params: &DyadicParams,
     task: &DyadicTask,
 ) -> Result<DyadicPlan, PlanError> {
-    let (problem, start) = build_problem(object, partner, params, task)?;
+    plan_path_avoiding(object, partner, params, task, &[])
+}
+
+/// [`plan_path`] on the graph without the transitions `forbidden` (`(from, to)` pairs): the
+/// bilevel loop's re-search after the inner level found those transitions infeasible.
+pub fn plan_path_avoiding(
+    object: &RigidObject,
+    partner: &PartnerModel,
+    params: &DyadicParams,
+    task: &DyadicTask,
+    forbidden: &[(DyadicState, DyadicState)],
+) -> Result<DyadicPlan, PlanError> {
+    let (mut problem, start) = build_problem(object, partner, params, task)?;
+    for (from, to) in forbidden {
+        problem.forbid(*from, *to);
+    }
     problem
         .check_state(&start)
         .map_err(PlanError::StartInfeasible)?;

@@ -21,6 +21,8 @@
 //! not at all, and `h = 0` on goal states. Contacts required at the goal only add cost, so the
 //! bound still holds.
 
+use std::collections::HashSet;
+
 use dcm_model::{FrictionCone, PartnerModel, Pose, RigidObject};
 use nalgebra::Vector2;
 
@@ -28,8 +30,8 @@ use super::balance::{BalanceScale, PlacedCone};
 use super::contacts::ContactSet;
 use super::rules::{
     DyadicParams, HoldLimits, Violation, both_hands_balance, force_tolerance, hands_apart,
-    held_wrench, left_of_right, partner_alone_holds, regrasp_turn_ok, single_contact_holds,
-    within_reach,
+    held_wrench, held_wrench_with_torque, left_of_right, partner_alone_holds, regrasp_turn_ok,
+    single_contact_holds, within_reach,
 };
 use super::state::DyadicState;
 use crate::astar::SearchProblem;
@@ -73,6 +75,9 @@ pub struct DyadicProblem {
     swing_cost: Vec<f64>,
     kappa: f64,
     goal: DyadicGoal,
+    /// Transitions the inner level found infeasible: never generated (the sliding window's
+    /// re-search, Sec. V).
+    forbidden: HashSet<(DyadicState, DyadicState)>,
 }
 
 impl DyadicProblem {
@@ -125,7 +130,11 @@ impl DyadicProblem {
         for index in phi_lo..=phi_hi {
             let phi = f64::from(index) * params.phi_step;
             let pose = Pose::new(centre.x, centre.y, phi);
-            let required = held_wrench(body, partner, &pose);
+            let required = if params.partner_torque_load {
+                held_wrench_with_torque(body, partner, &pose)
+            } else {
+                held_wrench(body, partner, &pose)
+            };
             let placed: Vec<PlacedContact> = contacts
                 .iter()
                 .map(|c| {
@@ -208,7 +217,34 @@ impl DyadicProblem {
             swing_cost,
             kappa,
             goal,
+            forbidden: HashSet::new(),
         })
+    }
+
+    /// Removes the transition `from -> to` from the graph (both directions are kept apart: only
+    /// this one is removed). Removing edges keeps the heuristic admissible and consistent.
+    pub fn forbid(&mut self, from: DyadicState, to: DyadicState) {
+        self.forbidden.insert((from, to));
+    }
+
+    /// Pushes `(next, cost)` unless the transition from `state` is forbidden.
+    fn offer(
+        &self,
+        state: &DyadicState,
+        next: DyadicState,
+        cost: f64,
+        out: &mut Vec<(DyadicState, f64)>,
+    ) {
+        if self.forbidden.is_empty() || !self.forbidden.contains(&(*state, next)) {
+            out.push((next, cost));
+        }
+    }
+
+    /// Whether one hand at `contact` holds the object alone at orientation `phi_index` while
+    /// the other swings (rules 3, 5); `None` outside the window or the contact set.
+    pub fn single_hand_holds(&self, phi_index: i32, contact: u16) -> Option<bool> {
+        let orientation = self.orientation_slot(phi_index)?;
+        (usize::from(contact) < self.n).then(|| self.holds_alone(orientation, contact))
     }
 
     /// The contact locations (shared by both hands).
@@ -331,7 +367,7 @@ impl SearchProblem for DyadicProblem {
         for step in [-1, 1] {
             let next = DyadicState::new(state.phi_index + step, l, r);
             if self.feasible(&next) {
-                out.push((next, rotation));
+                self.offer(state, next, rotation, out);
             }
         }
 
@@ -342,7 +378,7 @@ impl SearchProblem for DyadicProblem {
                 let next = DyadicState::new(state.phi_index, to, r);
                 let k = self.pair(l, to);
                 if self.turn_ok[k] && self.feasible(&next) {
-                    out.push((next, self.swing_cost[k]));
+                    self.offer(state, next, self.swing_cost[k], out);
                 }
             }
         }
@@ -351,7 +387,7 @@ impl SearchProblem for DyadicProblem {
                 let next = DyadicState::new(state.phi_index, l, to);
                 let k = self.pair(r, to);
                 if self.turn_ok[k] && self.feasible(&next) {
-                    out.push((next, self.swing_cost[k]));
+                    self.offer(state, next, self.swing_cost[k], out);
                 }
             }
         }
@@ -366,7 +402,7 @@ impl SearchProblem for DyadicProblem {
                     let kr = self.pair(r, to_r);
                     let next = DyadicState::new(state.phi_index, to_l, to_r);
                     if self.turn_ok[kr] && self.feasible(&next) {
-                        out.push((next, self.swing_cost[kl] + self.swing_cost[kr]));
+                        self.offer(state, next, self.swing_cost[kl] + self.swing_cost[kr], out);
                     }
                 }
             }

@@ -97,6 +97,13 @@ pub struct DyadicParams {
     pub centre: [f64; 2],
     /// The hands' reachable boxes; `None` = unlimited.
     pub hand_limits: Option<HandLimits>,
+    /// Rules 3-5: whether the hands must also resist the partner's rotational spring torque of
+    /// eq. 27 at rest, `K_phi (phi*_p - phi)`. Default false (the torque drives the rotation
+    /// toward the joint goal and is no load, see [`held_wrench`]). The bilevel planner sets it:
+    /// its inner level holds the object against exactly that torque, and with one hand in
+    /// contact a hold that ignores it is not one the inner level can realize.
+    #[serde(default)]
+    pub partner_torque_load: bool,
 }
 
 impl Default for DyadicParams {
@@ -114,6 +121,7 @@ impl Default for DyadicParams {
             phi_margin: std::f64::consts::PI,
             centre: [0.0, 1.13],
             hand_limits: None,
+            partner_torque_load: false,
         }
     }
 }
@@ -224,6 +232,17 @@ pub fn held_wrench(body: &RigidBody, partner: &PartnerModel, pose: &Pose<f64>) -
     Wrench::new(-lambda.fx, body.weight() - lambda.fz, 0.0)
 }
 
+/// [`held_wrench`] with the partner's torque counted as a load: the hands supply
+/// `-lambda_tau` as well (eq. 26 at rest with the full eq. 27), as the inner level requires.
+pub fn held_wrench_with_torque(
+    body: &RigidBody,
+    partner: &PartnerModel,
+    pose: &Pose<f64>,
+) -> Wrench<f64> {
+    let lambda = partner.wrench(body, pose, &Pose::default());
+    Wrench::new(-lambda.fx, body.weight() - lambda.fz, -lambda.tau)
+}
+
 /// Rule 3: `force` is inside the linearized friction cone (eq. 24) and pushes at most
 /// `max_normal` (N); `tol` in newtons.
 pub fn permissible_force(
@@ -261,8 +280,9 @@ pub struct HoldLimits {
 
 /// Rules 3 + 5: one hand holds alone while the other swings. Some permissible force `f` of that
 /// hand, together with at most `max_assist` of extra partner force, supplies the force part of
-/// `required`, and its pivoting torque `p x f` about the CoM, which the partner has to
-/// counteract, stays within `max_pivot_torque`.
+/// `required`, and its pivoting torque `p x f` about the CoM differs from the torque part of
+/// `required` (zero unless the partner's torque is a load) by at most `max_pivot_torque`, the
+/// rest the partner has to counteract.
 pub fn single_contact_holds(
     contact: &PlacedCone,
     required: &Wrench<f64>,
@@ -277,14 +297,16 @@ pub fn single_contact_holds(
         limits.tol,
     )
     .is_some_and(|[lo, hi]| {
-        lo <= limits.max_pivot_torque + limits.tol && hi >= -limits.max_pivot_torque - limits.tol
+        let slack = limits.max_pivot_torque + limits.tol;
+        lo <= required.tau + slack && hi >= required.tau - slack
     })
 }
 
 /// Rule b with both hands swinging: the partner holds alone, i.e. the extra force it must add
-/// beyond eq. 27 is at most `max_assist` (N); no hand, so no pivoting torque.
+/// beyond eq. 27 is at most `max_assist` (N) and no torque is left to resist (no hand, so no
+/// pivoting torque).
 pub fn partner_alone_holds(required: &Wrench<f64>, max_assist: f64, tol: f64) -> bool {
-    Vector2::new(required.fx, required.fz).norm() <= max_assist + tol
+    Vector2::new(required.fx, required.fz).norm() <= max_assist + tol && required.tau.abs() <= tol
 }
 
 /// Rule b (the authors' refinement): a regrasp turns the hand's contact normal by less than
@@ -330,6 +352,10 @@ mod tests {
         assert!((w.fx - 500.0 * 0.1).abs() < 1e-12);
         assert!((w.fz - (98.1 - 0.5 * 98.1)).abs() < 1e-12);
         assert_eq!(w.tau, 0.0);
+        // Counted as a load, the hands resist the partner's K_phi (goal - phi).
+        let loaded = held_wrench_with_torque(&body, &partner, &Pose::new(0.1, 1.13, 0.25));
+        assert!((loaded.tau + 15.0 * 0.75).abs() < 1e-12);
+        assert_eq!((loaded.fx, loaded.fz), (w.fx, w.fz));
     }
 
     #[test]
@@ -371,7 +397,9 @@ mod tests {
         assert!(single_contact_holds(&mild, &required, &limits));
         // The partner alone: only if it takes the whole load.
         assert!(!partner_alone_holds(&required, 24.5, 1e-9));
-        assert!(partner_alone_holds(&Wrench::new(3.0, 4.0, 7.0), 5.0, 1e-9));
+        assert!(partner_alone_holds(&Wrench::new(3.0, 4.0, 0.0), 5.0, 1e-9));
+        // A torque left over (the partner's own spring counted as a load) tips the object.
+        assert!(!partner_alone_holds(&Wrench::new(3.0, 4.0, 0.5), 5.0, 1e-9));
     }
 
     #[test]

@@ -1,0 +1,499 @@
+//! A scenario planned offline with the bilevel planner (paper eq. 9, Fig. 5): the scenario's
+//! object, partner and planner section become the planner's inputs ([`PlanInputs`]), and
+//! [`run_plan`] streams the segments as the receding horizon delivers them, timing each, and
+//! joins them into one plan ([`PlanRun`]) for the `plan` command and the benchmarks.
+
+use std::f64::consts::TAU;
+use std::time::Instant;
+
+use dcm_holm::{HandPattern, PrimitiveKind, Settings, verify};
+use dcm_model::{ModelError, ObjectDescription, PartnerModel, Plan, Pose, RigidObject};
+use dcm_planner::{
+    PlannerConfig, PlannerError, SegmentResult, SegmentStatus, concatenate, outer_params,
+};
+use dcm_scenario::{PlanarPose, Scenario};
+use dcm_search::{
+    ContactSet, DyadicParams, DyadicPlan, DyadicState, DyadicTask, HandLimits, PlaneBox,
+    build_problem, plan_path,
+};
+use serde::Serialize;
+
+/// The arms' reachable contact boxes (world y, z) at the robot's stance, as the planner's own
+/// tests give them: each arm on its side of the mid-plane, 0.7 m to 1.6 m above the floor.
+/// `dcm_robot::hand_workspaces` at the home stance measures the same y ranges but a lower z
+/// bound of 0.92 m (left) and 0.96 m (right); with those the outer level, under the planner's
+/// partner-matched rules, finds no path for `scenarios/box_90deg.toml`'s leading partner, so
+/// the planner's boxes are used until it does.
+pub const REACH: HandLimits = HandLimits {
+    left: PlaneBox {
+        y: [0.0, 0.40],
+        z: [0.7, 1.6],
+    },
+    right: PlaneBox {
+        y: [-0.40, 0.0],
+        z: [0.7, 1.6],
+    },
+};
+
+/// Where the hands first hold the object: below its centre, this far below the horizontal on
+/// either side (rad) in the world frame — the paper's box held under its bottom face 0.252 m
+/// either side of the centre (atan(0.18 / 0.252) = 35.5 deg).
+pub const START_HAND_DEPRESSION: f64 = 0.6202;
+
+/// Largest jump allowed between consecutive segments when joining them (m, m/s, rad): each
+/// segment starts from the last knot of the one before, so any jump is a planner bug.
+pub const JOIN_TOLERANCE: f64 = 1e-6;
+
+/// Why a scenario could not be planned. Each variant shows its cause in its message and does
+/// not chain it as a `source` as well, so a report of the whole chain says it once.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanningError {
+    /// The object or the partner model rejected the scenario's values.
+    #[error("model: {0}")]
+    Model(ModelError),
+    /// The outer level's contact set could not be built for the start contacts.
+    #[error("start contacts: {0}")]
+    Contacts(dcm_search::PlanError),
+    /// The planner failed (no discrete path, a rejected segment task, ...).
+    #[error("planner: {0}")]
+    Planner(PlannerError),
+    /// The segment plans did not join.
+    #[error("joining the segments: {0}")]
+    Join(PlannerError),
+    /// No start contact pair is feasible and has a discrete path to the goal.
+    #[error("no start contacts at {phi_deg:.1} deg from which the outer level finds a path")]
+    NoStart { phi_deg: f64 },
+    /// The planner returned no segment (start and goal are the same state).
+    #[error("the plan has no segment: start and goal are the same discrete state")]
+    Empty,
+}
+
+impl From<ModelError> for PlanningError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e)
+    }
+}
+
+impl From<dcm_search::PlanError> for PlanningError {
+    fn from(e: dcm_search::PlanError) -> Self {
+        Self::Contacts(e)
+    }
+}
+
+impl From<PlannerError> for PlanningError {
+    fn from(e: PlannerError) -> Self {
+        Self::Planner(e)
+    }
+}
+
+/// Everything [`dcm_planner::plan`] needs, derived from a scenario.
+#[derive(Debug, Clone)]
+pub struct PlanInputs {
+    pub object: RigidObject,
+    pub partner: PartnerModel,
+    pub config: PlannerConfig,
+    pub task: DyadicTask,
+    /// The goal pose the joined plan must end at.
+    pub goal: PlanarPose,
+    /// Allowed |phi - goal| at the end (rad).
+    pub orientation_tol: f64,
+    /// Allowed distance of the end position from the goal (m).
+    pub position_tol: f64,
+}
+
+/// The planner's object for the scenario's object.
+pub fn object(scenario: &Scenario) -> Result<RigidObject, ModelError> {
+    let spec = &scenario.object;
+    RigidObject::new(ObjectDescription {
+        shape: spec.shape.clone(),
+        length: spec.length,
+        mass: spec.mass,
+        friction: spec.friction,
+    })
+}
+
+/// The partner model (eq. 27) of the scenario's first intention: its goal, gains and load share.
+pub fn partner(scenario: &Scenario) -> Result<PartnerModel, ModelError> {
+    let p = &scenario.partner;
+    let g = scenario.goal;
+    PartnerModel::new(
+        Pose::new(g.x, g.z, g.phi),
+        [p.stiffness.x, p.stiffness.z, p.stiffness.phi],
+        [p.damping.x, p.damping.z, p.damping.phi],
+    )?
+    .with_load_share(p.load_share)
+}
+
+/// The outer level's parameters: the scenario's grid and contact count, the arms' reach boxes,
+/// the object's nominal centre at the start position (the planner adapts the partner rules to
+/// its partner model, [`outer_params`]).
+pub fn dyadic_params(scenario: &Scenario) -> DyadicParams {
+    DyadicParams {
+        phi_step: scenario.planner.orientation_step,
+        contacts_per_hand: scenario.planner.contacts_per_hand,
+        centre: [scenario.start.x, scenario.start.z],
+        hand_limits: Some(REACH),
+        ..DyadicParams::default()
+    }
+}
+
+/// The planner configuration for `object` with the scenario's knots and phase bounds. The
+/// scenario's knots per phase are HOLM's intervals per phase (both 6 in the paper).
+pub fn planner_config(
+    scenario: &Scenario,
+    object: &RigidObject,
+    search: DyadicParams,
+) -> PlannerConfig {
+    let mut config = PlannerConfig::for_object(object, search);
+    let p = &scenario.planner;
+    config.settings = Settings {
+        intervals_per_phase: p.knots_per_phase,
+        contact_phase_max: p.contact_phase_max_s,
+        swing_phase_max: p.swing_phase_max_s,
+        ..config.settings
+    };
+    config.contact_segment_time = 2.0 * p.contact_phase_max_s;
+    config.swing_segment_time = p.contact_phase_max_s + p.swing_phase_max_s;
+    config
+}
+
+/// The discrete contacts nearest where the hands would first hold the object at orientation
+/// `phi` (see [`START_HAND_DEPRESSION`]): `[left, right]`, left on the plane's +x side.
+pub fn preferred_start_contacts(
+    object: &RigidObject,
+    params: &DyadicParams,
+    phi: f64,
+) -> Result<[usize; 2], dcm_search::PlanError> {
+    let set = ContactSet::for_shape(
+        &object.description().shape,
+        object.outline(),
+        params.contacts_per_hand,
+    )?;
+    let world_left = -START_HAND_DEPRESSION;
+    let world_right = std::f64::consts::PI + START_HAND_DEPRESSION;
+    Ok([
+        set.nearest((world_left - phi).rem_euclid(TAU)),
+        set.nearest((world_right - phi).rem_euclid(TAU)),
+    ])
+}
+
+/// Every start contact pair `[left, right]` the planner's outer level (its rules for this
+/// partner, [`outer_params`]) accepts at the task's start orientation.
+pub fn feasible_starts(
+    object: &RigidObject,
+    partner: &PartnerModel,
+    config: &PlannerConfig,
+    task: &DyadicTask,
+) -> Result<Vec<[usize; 2]>, dcm_search::PlanError> {
+    let params = outer_params(config, object, partner);
+    let (problem, start) = build_problem(object, partner, &params, task)?;
+    let count = params.contacts_per_hand as u16;
+    let mut pairs = Vec::new();
+    for left in 0..count {
+        for right in 0..count {
+            let state = DyadicState::new(start.phi_index, left, right);
+            if problem.check_state(&state).is_ok() {
+                pairs.push([usize::from(left), usize::from(right)]);
+            }
+        }
+    }
+    Ok(pairs)
+}
+
+/// True if the planner's outer level finds a discrete path for `task`.
+pub fn has_path(
+    object: &RigidObject,
+    partner: &PartnerModel,
+    config: &PlannerConfig,
+    task: &DyadicTask,
+) -> bool {
+    plan_path(
+        object,
+        partner,
+        &outer_params(config, object, partner),
+        task,
+    )
+    .is_ok()
+}
+
+/// The start contacts: the preferred pair (hands under the object) if the outer level plans
+/// from it, else the pair nearest it (summed outline distance) among the feasible pairs it
+/// plans from. A partner that pulls toward its goal loads the hands with its torque (eq. 27),
+/// so hands under a box cannot always hold it still, e.g. against a pull toward 150 deg.
+pub fn start_contacts(
+    object: &RigidObject,
+    partner: &PartnerModel,
+    config: &PlannerConfig,
+    task: &DyadicTask,
+) -> Result<[usize; 2], PlanningError> {
+    let preferred = preferred_start_contacts(object, &config.search, task.start_phi)?;
+    let set = ContactSet::for_shape(
+        &object.description().shape,
+        object.outline(),
+        config.search.contacts_per_hand,
+    )?;
+    let distance = |pair: &[usize; 2]| -> f64 {
+        (0..2)
+            .map(|h| {
+                set.outline_distance(pair[h], preferred[h])
+                    .unwrap_or(f64::INFINITY)
+            })
+            .sum()
+    };
+    let mut candidates = feasible_starts(object, partner, config, task)?;
+    candidates.sort_by(|a, b| {
+        (a != &preferred)
+            .cmp(&(b != &preferred))
+            .then(distance(a).total_cmp(&distance(b)))
+            .then(a.cmp(b))
+    });
+    candidates
+        .into_iter()
+        .find(|pair| {
+            let task = DyadicTask {
+                start_contacts: *pair,
+                ..*task
+            };
+            has_path(object, partner, config, &task)
+        })
+        .ok_or(PlanningError::NoStart {
+            phi_deg: task.start_phi.to_degrees(),
+        })
+}
+
+/// All planner inputs for `scenario`: start and goal orientations from its poses.
+pub fn inputs(scenario: &Scenario) -> Result<PlanInputs, PlanningError> {
+    let object = object(scenario)?;
+    let partner = partner(scenario)?;
+    let config = planner_config(scenario, &object, dyadic_params(scenario));
+    let mut task = DyadicTask {
+        start_phi: scenario.start.phi,
+        start_contacts: [0, 0],
+        goal_phi: scenario.goal.phi,
+        goal_contacts: None,
+    };
+    task.start_contacts = start_contacts(&object, &partner, &config, &task)?;
+    Ok(PlanInputs {
+        task,
+        object,
+        partner,
+        config,
+        goal: scenario.goal,
+        orientation_tol: scenario.success.orientation_tol,
+        position_tol: scenario.success.position_tol_m,
+    })
+}
+
+/// One segment as the run saw it.
+#[derive(Debug, Clone, Serialize)]
+pub struct SegmentRecord {
+    /// Position in the segment list.
+    pub index: usize,
+    /// The HOLM primitive's name (Table I), e.g. `Cnt&Cnt2Sw`.
+    pub kind: &'static str,
+    /// The hand that changes contact (for Cnt&Cnt: the primitive's nominal hand).
+    pub hand: &'static str,
+    /// True if IPOPT converged and the plan passed the verifier.
+    pub converged: bool,
+    /// Why the interpolated fallback replaced the optimization, if it did.
+    pub fallback_reason: Option<String>,
+    /// True if the returned plan passes the independent verifier again here.
+    pub verified: bool,
+    /// IPOPT iterations.
+    pub iterations: usize,
+    /// Wall time of the IPOPT call (s).
+    pub solve_s: f64,
+    /// Wall time of the whole segment step (s).
+    pub elapsed_s: f64,
+    /// The outer-level search whose path the steps index into (0 = the first search).
+    pub search: usize,
+    /// Path steps the segment goes from and to.
+    pub from_step: usize,
+    pub to_step: usize,
+    /// The discrete target orientation (rad).
+    pub goal_phi: f64,
+    /// Start and end time of the segment in the joined plan (s).
+    pub start_s: f64,
+    pub end_s: f64,
+    /// The segment's own plan, times from 0.
+    pub plan: Plan,
+}
+
+/// A contact change of the plan: one hand breaks contact (Cnt&Cnt2Sw) and makes it again at
+/// another discrete contact (Cnt&Sw2Cnt).
+#[derive(Debug, Clone, Serialize)]
+pub struct Regrasp {
+    /// `left` or `right`.
+    pub hand: &'static str,
+    /// Index of the segment in which the hand makes contact again.
+    pub segment: usize,
+    /// Time the hand is in contact again (s).
+    pub t: f64,
+    /// Discrete orientation of the regrasp (rad).
+    pub phi: f64,
+    /// Discrete contacts `[left, right]` before and after.
+    pub from: [usize; 2],
+    pub to: [usize; 2],
+}
+
+/// A planned scenario: the joined plan, its segments, the outer-level path and the timings.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanRun {
+    /// The joined hybrid plan.
+    pub plan: Plan,
+    /// The outer level's discrete paths: the first search's, then every re-search's (when the
+    /// inner level changed the structure of the motion).
+    pub paths: Vec<DyadicPlan>,
+    pub segments: Vec<SegmentRecord>,
+    pub regrasps: Vec<Regrasp>,
+    /// The goal pose of the task.
+    pub goal: PlanarPose,
+    /// The discrete start contacts `[left, right]`.
+    pub start_contacts: [usize; 2],
+    /// Nodes A* expanded, over every search.
+    pub explored_nodes: usize,
+    /// Outer-level searches run (1 + re-searches).
+    pub searches: usize,
+    /// Wall time of the outer level alone (s).
+    pub search_s: f64,
+    /// From the call until the first segment was ready (s): the receding horizon's latency.
+    pub first_segment_s: f64,
+    /// From the call until the last segment was ready (s).
+    pub full_path_s: f64,
+    /// Sum of the segments' IPOPT times (s): the inner level's share of the full path.
+    pub inner_s: f64,
+    /// The joined plan's end is at the goal within the tolerances.
+    pub reaches_goal: bool,
+    /// Every segment converged, passed the verifier and the plan reaches the goal.
+    pub success: bool,
+}
+
+impl PlanRun {
+    /// Number of segments that fell back to the interpolation or failed the verifier.
+    pub fn failed_segments(&self) -> usize {
+        self.segments
+            .iter()
+            .filter(|s| !s.converged || !s.verified)
+            .count()
+    }
+
+    /// Hand contact changes of the plan.
+    pub fn contact_changes(&self) -> usize {
+        self.regrasps.len()
+    }
+}
+
+/// The regrasps among `segments` (each contact-making segment), read against `paths`.
+pub fn regrasps(segments: &[SegmentRecord], paths: &[DyadicPlan]) -> Vec<Regrasp> {
+    segments
+        .iter()
+        .filter(|s| s.kind == PrimitiveKind::CntSw2Cnt.name())
+        .filter_map(|s| {
+            let steps = &paths.get(s.search)?.steps;
+            let (before, after) = (steps.get(s.from_step)?, steps.get(s.to_step)?);
+            Some(Regrasp {
+                hand: s.hand,
+                segment: s.index,
+                t: s.end_s,
+                phi: after.phi,
+                from: [before.left.index, before.right.index],
+                to: [after.left.index, after.right.index],
+            })
+        })
+        .collect()
+}
+
+/// Turns the planner's segment result into the run's record; `start_s` is where it begins in
+/// the joined plan. The plan is verified again, independently of the planner's own check.
+pub fn record_segment(inputs: &PlanInputs, result: &SegmentResult, start_s: f64) -> SegmentRecord {
+    let primitive = result.segment.primitive;
+    let active = primitive.patterns().map(|p| p != HandPattern::Idle);
+    let verified = verify(&result.plan, &inputs.object, &inputs.partner, active)
+        .check(&inputs.config.tolerances)
+        .is_ok();
+    SegmentRecord {
+        index: result.index,
+        kind: primitive.kind.name(),
+        hand: primitive.hand.name(),
+        converged: result.status == SegmentStatus::Converged,
+        fallback_reason: match &result.status {
+            SegmentStatus::Converged => None,
+            SegmentStatus::Fallback { reason } => Some(reason.clone()),
+        },
+        verified,
+        iterations: result.iterations,
+        search: result.segment.search,
+        solve_s: result.solver_time.as_secs_f64(),
+        elapsed_s: result.elapsed.as_secs_f64(),
+        from_step: result.segment.from_step,
+        to_step: result.segment.to_step,
+        goal_phi: result.segment.goal_phi,
+        start_s,
+        end_s: start_s + result.plan.duration(),
+        plan: result.plan.clone(),
+    }
+}
+
+/// True if the last knot of `plan` is at `goal` within the tolerances.
+pub fn ends_at(plan: &Plan, goal: &PlanarPose, orientation_tol: f64, position_tol: f64) -> bool {
+    plan.knots.last().is_some_and(|k| {
+        (k.pose.phi - goal.phi).abs() <= orientation_tol
+            && (k.pose.x - goal.x).hypot(k.pose.z - goal.z) <= position_tol
+    })
+}
+
+/// Plans `inputs`, streaming and timing every segment, and joins the segments.
+pub fn run_inputs(inputs: &PlanInputs) -> Result<PlanRun, PlanningError> {
+    let begun = Instant::now();
+    let mut stream = dcm_planner::plan(
+        &inputs.object,
+        &inputs.partner,
+        inputs.config.clone(),
+        &inputs.task,
+    )?;
+    let search_s = begun.elapsed().as_secs_f64();
+    let mut records = Vec::new();
+    let mut plans = Vec::new();
+    let mut first_segment = None;
+    let mut end_s = 0.0;
+    for result in stream.by_ref() {
+        let result = result?;
+        first_segment.get_or_insert_with(|| begun.elapsed());
+        let record = record_segment(inputs, &result, end_s);
+        end_s = record.end_s;
+        records.push(record);
+        plans.push(result.plan);
+    }
+    let full_path = begun.elapsed();
+    let first_segment = first_segment.ok_or(PlanningError::Empty)?;
+    let plan = concatenate(&plans, JOIN_TOLERANCE).map_err(PlanningError::Join)?;
+    let reaches_goal = ends_at(
+        &plan,
+        &inputs.goal,
+        inputs.orientation_tol,
+        inputs.position_tol,
+    );
+    let success = reaches_goal && records.iter().all(|r| r.converged && r.verified);
+    let paths = stream.paths().to_vec();
+    Ok(PlanRun {
+        regrasps: regrasps(&records, &paths),
+        goal: inputs.goal,
+        start_contacts: inputs.task.start_contacts,
+        explored_nodes: stream.explored_nodes(),
+        searches: stream.searches(),
+        inner_s: records.iter().map(|r| r.solve_s).sum(),
+        plan,
+        paths,
+        segments: records,
+        search_s,
+        first_segment_s: first_segment.as_secs_f64(),
+        full_path_s: full_path.as_secs_f64(),
+        reaches_goal,
+        success,
+    })
+}
+
+/// Plans `scenario` (see [`run_inputs`]).
+pub fn run_plan(scenario: &Scenario) -> Result<PlanRun, PlanningError> {
+    run_inputs(&inputs(scenario)?)
+}

@@ -1,0 +1,339 @@
+//! The bilevel benchmark of the paper's Table II: tasks grouped by the rotation they ask for,
+//! |delta phi| in i (0, 20], ii (20, 120], iii (120, 140], iv (140, 200], v (200, 360) deg, each
+//! planned with the bilevel loop and, for the last column, optimized as one NLP.
+//!
+//! The object and the partner's gains are those of `scenarios/box_90deg.toml` (compiled in). The
+//! orientation grid is 10 deg instead of the scenario's 30: on a 30 deg grid groups i and iii
+//! hold no task at all. Start angles, directions and start contacts vary from task to task,
+//! drawn from a fixed seed; a start contact pair is drawn among the pairs the outer level
+//! accepts at the start angle and from which it finds a discrete path, so every task is
+//! solvable by the outer level and the table measures the bilevel loop.
+
+use std::time::Instant;
+
+use dcm_planner::baseline::solve_whole_path;
+use dcm_scenario::Scenario;
+use dcm_search::DyadicTask;
+use serde::Serialize;
+
+use crate::planning::{PlanInputs, PlanningError, feasible_starts, has_path, inputs, run_inputs};
+
+/// The scenario the tasks are made from.
+const BOX_SCENARIO: &str = include_str!("../../../scenarios/box_90deg.toml");
+/// Orientation grid of the benchmark (deg).
+pub const PHI_STEP_DEG: i32 = 10;
+/// Draws per task before a group stops short (tasks without any start pair that plans are
+/// redrawn; with a partner pulling hard toward a far goal there may be none).
+const MAX_DRAWS: usize = 20;
+/// Seed of the task draw.
+pub const SEED: u64 = 0x7ab1e2;
+
+/// The groups: name and |delta phi| range `(low, high]` in deg.
+pub const GROUPS: [(&str, i32, i32); 5] = [
+    ("i", 0, 20),
+    ("ii", 20, 120),
+    ("iii", 120, 140),
+    ("iv", 140, 200),
+    ("v", 200, 359),
+];
+
+/// A small deterministic generator (SplitMix64): the task draw must not change between runs
+/// or machines.
+#[derive(Debug, Clone)]
+pub struct SplitMix(u64);
+
+impl SplitMix {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `0..n` (n > 0).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// The partner of the tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BenchPartner {
+    /// The scenario's gains: a spring-damper pulling toward each task's goal, K_phi = 15.
+    Scenario,
+    /// A follower in rotation who carries half the weight (K_phi = 0, D_phi = 1 N m s, load
+    /// share 0.5; translational gains as in the scenario): the planner tests' partner.
+    Follower,
+}
+
+/// One benchmark task.
+#[derive(Debug, Clone)]
+pub struct BenchTask {
+    pub group: &'static str,
+    pub start_deg: i32,
+    pub goal_deg: i32,
+    pub inputs: PlanInputs,
+}
+
+/// The box scenario with start and goal orientations `start_deg`, `goal_deg` on the
+/// benchmark's grid; the partner pulls toward the goal.
+pub fn box_scenario(
+    start_deg: i32,
+    goal_deg: i32,
+    partner: BenchPartner,
+) -> Result<Scenario, dcm_scenario::ScenarioError> {
+    let mut scenario = Scenario::from_str(BOX_SCENARIO, "box_90deg.toml")?;
+    if partner == BenchPartner::Follower {
+        scenario.partner.stiffness.phi = 0.0;
+        scenario.partner.damping.phi = 1.0;
+        scenario.partner.load_share = 0.5;
+    }
+    scenario.start.phi = f64::from(start_deg).to_radians();
+    scenario.goal.phi = f64::from(goal_deg).to_radians();
+    scenario.planner.orientation_step = f64::from(PHI_STEP_DEG).to_radians();
+    Ok(scenario)
+}
+
+/// Why the benchmark could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("the box scenario: {0}")]
+    Scenario(#[from] dcm_scenario::ScenarioError),
+    #[error(transparent)]
+    Planning(#[from] PlanningError),
+    #[error("outer level: {0}")]
+    Search(#[from] dcm_search::PlanError),
+}
+
+/// `per_group` tasks per group, drawn from `seed`: a start angle in [-60, 60] deg, a rotation
+/// in the group's range in either direction, and a start contact pair the outer level accepts
+/// and finds a path from.
+pub fn tasks(
+    per_group: usize,
+    seed: u64,
+    partner: BenchPartner,
+) -> Result<Vec<BenchTask>, BenchError> {
+    let mut rng = SplitMix::new(seed);
+    let mut out = Vec::new();
+    for (group, low, high) in GROUPS {
+        let magnitudes: Vec<i32> = (low / PHI_STEP_DEG + 1..=high / PHI_STEP_DEG)
+            .map(|k| k * PHI_STEP_DEG)
+            .collect();
+        let mut drawn = 0;
+        let mut attempts = 0;
+        while drawn < per_group {
+            attempts += 1;
+            if attempts > MAX_DRAWS * per_group {
+                // The group's row shows how many tasks could be drawn.
+                break;
+            }
+            let start_deg = PHI_STEP_DEG * (rng.below(13) as i32 - 6);
+            let magnitude = magnitudes[rng.below(magnitudes.len())];
+            let sign = if rng.below(2) == 0 { 1 } else { -1 };
+            let goal_deg = start_deg + sign * magnitude;
+            let mut inputs = match inputs(&box_scenario(start_deg, goal_deg, partner)?) {
+                Ok(inputs) => inputs,
+                // No start pair plans toward this goal: draw another task.
+                Err(PlanningError::NoStart { .. }) => continue,
+                Err(e) => return Err(e.into()),
+            };
+            let i = &inputs;
+            let mut feasible = feasible_starts(&i.object, &i.partner, &i.config, &i.task)?;
+            // Draw among the feasible pairs until the outer level finds a path from one: a
+            // feasible state can be a dead end (no rotation, no regrasp out of it). Some pair
+            // has a path, since `inputs` found one.
+            while !feasible.is_empty() {
+                let pair = feasible.swap_remove(rng.below(feasible.len()));
+                let task = DyadicTask {
+                    start_contacts: pair,
+                    ..inputs.task
+                };
+                if has_path(&inputs.object, &inputs.partner, &inputs.config, &task) {
+                    inputs.task = task;
+                    break;
+                }
+            }
+            out.push(BenchTask {
+                group,
+                start_deg,
+                goal_deg,
+                inputs,
+            });
+            drawn += 1;
+        }
+    }
+    Ok(out)
+}
+
+/// What one task measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct TaskOutcome {
+    pub group: &'static str,
+    pub start_deg: i32,
+    pub goal_deg: i32,
+    /// Every segment converged and verified and the plan ends at the goal.
+    pub success: bool,
+    /// Why the planner gave up, if it did.
+    pub error: Option<String>,
+    pub contact_changes: usize,
+    pub segments: usize,
+    pub explored_nodes: usize,
+    pub first_segment_s: f64,
+    /// Mean wall time of one segment step (solve, verify, fallback).
+    pub per_segment_s: f64,
+    /// Sum of the segments' IPOPT times: the inner level with HOLM, seeded.
+    pub full_path_s: f64,
+    /// The whole path optimized as one NLP (wall time), if that ran.
+    pub full_path_baseline_s: Option<f64>,
+    pub baseline_converged: Option<bool>,
+}
+
+/// Plans `task` with the bilevel loop and optimizes its discrete path as one NLP.
+pub fn run_task(task: &BenchTask) -> TaskOutcome {
+    let mut outcome = TaskOutcome {
+        group: task.group,
+        start_deg: task.start_deg,
+        goal_deg: task.goal_deg,
+        success: false,
+        error: None,
+        contact_changes: 0,
+        segments: 0,
+        explored_nodes: 0,
+        first_segment_s: f64::NAN,
+        per_segment_s: f64::NAN,
+        full_path_s: f64::NAN,
+        full_path_baseline_s: None,
+        baseline_converged: None,
+    };
+    let run = match run_inputs(&task.inputs) {
+        Ok(run) => run,
+        Err(err) => {
+            outcome.error = Some(err.to_string());
+            return outcome;
+        }
+    };
+    outcome.success = run.success;
+    outcome.contact_changes = run.contact_changes();
+    outcome.segments = run.segments.len();
+    outcome.explored_nodes = run.explored_nodes;
+    outcome.first_segment_s = run.first_segment_s;
+    outcome.per_segment_s =
+        run.segments.iter().map(|s| s.elapsed_s).sum::<f64>() / run.segments.len() as f64;
+    outcome.full_path_s = run.inner_s;
+    // The baseline optimizes the first search's path, start to goal, as one NLP (re-searches
+    // are a feature of the segment-wise loop).
+    let Some(path) = run.paths.first() else {
+        return outcome;
+    };
+    let i = &task.inputs;
+    let begun = Instant::now();
+    match solve_whole_path(&i.object, &i.partner, &i.config, path) {
+        Ok(baseline) => {
+            outcome.full_path_baseline_s = Some(baseline.wall_time.as_secs_f64());
+            outcome.baseline_converged = Some(baseline.converged);
+        }
+        Err(err) => {
+            outcome.error = Some(format!(
+                "baseline after {:.2} s: {err}",
+                begun.elapsed().as_secs_f64()
+            ));
+        }
+    }
+    outcome
+}
+
+/// One row of Table II. Counts are means over the group's tasks; times are medians over the
+/// tasks that produced a plan (the machine is shared and noisy).
+#[derive(Debug, Clone, Serialize)]
+pub struct GroupRow {
+    pub group: &'static str,
+    pub tasks: usize,
+    pub success_rate: f64,
+    pub contact_changes: f64,
+    pub segments: f64,
+    pub graph_size: f64,
+    pub first_segment_s: f64,
+    pub per_segment_s: f64,
+    pub full_path_s: f64,
+    pub full_path_baseline_s: f64,
+}
+
+/// The median of `values` (NaN when empty).
+pub fn median(mut values: Vec<f64>) -> f64 {
+    values.retain(|v| v.is_finite());
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// The rows of Table II from the task outcomes, in the groups' order.
+pub fn rows(outcomes: &[TaskOutcome]) -> Vec<GroupRow> {
+    GROUPS
+        .iter()
+        .map(|(group, _, _)| {
+            let all: Vec<&TaskOutcome> = outcomes.iter().filter(|o| o.group == *group).collect();
+            // NaN for a group without tasks: no mean to report.
+            let n = all.len() as f64;
+            let mean = |f: fn(&TaskOutcome) -> f64| all.iter().map(|o| f(o)).sum::<f64>() / n;
+            let times = |f: fn(&TaskOutcome) -> f64| median(all.iter().map(|o| f(o)).collect());
+            GroupRow {
+                group,
+                tasks: all.len(),
+                success_rate: mean(|o| f64::from(u8::from(o.success))),
+                contact_changes: mean(|o| o.contact_changes as f64),
+                segments: mean(|o| o.segments as f64),
+                graph_size: mean(|o| o.explored_nodes as f64),
+                first_segment_s: times(|o| o.first_segment_s),
+                per_segment_s: times(|o| o.per_segment_s),
+                full_path_s: times(|o| o.full_path_s),
+                full_path_baseline_s: times(|o| o.full_path_baseline_s.unwrap_or(f64::NAN)),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even_counts_skips_non_finite_values() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, f64::NAN, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(vec![f64::NAN]).is_nan());
+    }
+
+    #[test]
+    fn drawn_tasks_are_reproducible_in_their_group_and_start_where_the_outer_level_plans() {
+        let a = tasks(2, SEED, BenchPartner::Follower).unwrap();
+        let b = tasks(2, SEED, BenchPartner::Follower).unwrap();
+        assert_eq!(a.len(), 2 * GROUPS.len());
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(
+                (x.start_deg, x.goal_deg, x.inputs.task.start_contacts),
+                (y.start_deg, y.goal_deg, y.inputs.task.start_contacts)
+            );
+        }
+        for t in &a {
+            let (_, low, high) = GROUPS.iter().find(|g| g.0 == t.group).unwrap();
+            let delta = (t.goal_deg - t.start_deg).abs();
+            assert!(*low < delta && delta <= *high, "{} {delta}", t.group);
+            assert_eq!(t.start_deg % PHI_STEP_DEG, 0);
+            let i = &t.inputs;
+            assert!(has_path(&i.object, &i.partner, &i.config, &i.task));
+            assert_eq!(i.partner.goal.phi, f64::from(t.goal_deg).to_radians());
+        }
+    }
+}

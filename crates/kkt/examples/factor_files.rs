@@ -1,0 +1,72 @@
+//! Times factorizations of matrices IPOPT wrote with `IPOPT_WRITE_MAT=1` (its Pardiso
+//! interface's `.iajaa` dumps: n, nnz, one-based ia, ja, values, right-hand side), in the
+//! order given and with one [`Factorization`], as IPOPT's iterations would run them.
+//!
+//! `cargo run --release -p dcm-kkt --example factor_files -- mat-ipopt_*.iajaa`
+
+use std::time::{Duration, Instant};
+
+use dcm_kkt::{Analysis, Factorization};
+
+type Matrix = (usize, Vec<i32>, Vec<i32>, Vec<f64>);
+
+fn read(path: &str) -> Result<Matrix, Box<dyn std::error::Error>> {
+    let text = std::fs::read_to_string(path)?;
+    let mut numbers = text.split_whitespace();
+    let mut next = || numbers.next().ok_or("truncated file");
+    let n: usize = next()?.parse()?;
+    let nnz: usize = next()?.parse()?;
+    let mut ints = |count: usize| -> Result<Vec<i32>, Box<dyn std::error::Error>> {
+        (0..count).map(|_| Ok(next()?.parse()?)).collect()
+    };
+    let ia = ints(n + 1)?;
+    let ja = ints(nnz)?;
+    let a = ja
+        .iter()
+        .map(|_| -> Result<f64, Box<dyn std::error::Error>> { Ok(next()?.parse()?) })
+        .collect::<Result<Vec<f64>, _>>()?;
+    Ok((n, ia, ja, a))
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let paths: Vec<String> = std::env::args().skip(1).collect();
+    let matrices = paths
+        .iter()
+        .map(|p| read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let Some((n, ia, ja, _)) = matrices.first() else {
+        return Err("no files given".into());
+    };
+    let started = Instant::now();
+    let analysis = Analysis::from_one_based_csr(*n, ia, ja)?;
+    println!(
+        "n {n}, {} entries, analysis {:?}, fill without pivoting {}",
+        analysis.entries(),
+        started.elapsed(),
+        analysis.predicted_fill()
+    );
+    let mut factor = Factorization::new(&analysis);
+    let mut total = Duration::ZERO;
+    for (path, (_, _, _, a)) in paths.iter().zip(&matrices) {
+        let started = Instant::now();
+        let inertia = factor.factor(&analysis, a);
+        let numeric = started.elapsed();
+        let mut x: Vec<f64> = (0..*n).map(|i| (i as f64).sin()).collect();
+        let started = Instant::now();
+        let solved = factor.solve(&mut x).is_ok();
+        let solve = started.elapsed();
+        total += numeric + solve;
+        println!(
+            "{path}: L {} work {:?} 2x2 {} inertia {inertia:?} | factor {numeric:?} solve {solve:?} {}",
+            factor.factor_entries(),
+            factor.update_work(),
+            factor.two_by_two_pivots(),
+            if solved { "" } else { "(no solve)" }
+        );
+    }
+    println!(
+        "total {total:?} for {} factorizations and solves",
+        matrices.len()
+    );
+    Ok(())
+}

@@ -1,0 +1,838 @@
+//! The numeric phase: `P A P^T = L D L^T` with Bunch-Kaufman 1x1/2x2 pivots chosen by
+//! minimum degree (Bunch & Kaufman 1977, with the 1x1 test relaxed to a pivot threshold as in
+//! MA57), the inertia of `D`, and solves with the factor.
+
+use crate::KktError;
+use crate::analysis::{Analysis, eliminate};
+use crate::bits::{BitMatrix, push_ones};
+use crate::buckets::Buckets;
+
+/// Bunch-Kaufman's `alpha = (1 + sqrt 17) / 8`, which minimises the worst-case element growth
+/// of the 2x2 pivoting rules.
+const BUNCH_KAUFMAN_ALPHA: f64 = 0.640_388_203_202_208_4;
+
+/// Smallest clique worth the dense tail factorization.
+const DENSE_TAIL_MIN: usize = 8;
+
+/// Adds the inertia of the symmetric 2x2 block `[a, b; b, c]` with determinant `det`.
+fn count_two(inertia: &mut Inertia, a: f64, c: f64, det: f64) {
+    if det < 0.0 {
+        inertia.positive += 1;
+        inertia.negative += 1;
+    } else if a + c > 0.0 {
+        inertia.positive += 2;
+    } else {
+        inertia.negative += 2;
+    }
+}
+
+/// Swaps rows and columns `i` and `j` of the full symmetric `m x m` matrix `t`.
+fn swap_symmetric(t: &mut [f64], m: usize, i: usize, j: usize) {
+    if i == j {
+        return;
+    }
+    for col in 0..m {
+        t.swap(i * m + col, j * m + col);
+    }
+    for row in 0..m {
+        t.swap(row * m + i, row * m + j);
+    }
+}
+
+/// Marks a 1x1 pivot in a replay plan.
+const NO_PARTNER: usize = usize::MAX;
+
+/// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
+/// its original row is taken as zero: the matrix is singular to working precision.
+const ZERO_PIVOT_RELATIVE: f64 = 1e-14;
+
+/// Numbers of positive and negative eigenvalues (the factorization fails on a zero one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Inertia {
+    /// Positive eigenvalues.
+    pub positive: usize,
+    /// Negative eigenvalues.
+    pub negative: usize,
+}
+
+/// What Bunch-Kaufman's rules pick for a candidate.
+#[derive(Debug, Clone, Copy)]
+enum Choice {
+    One(usize),
+    Two(usize, usize),
+}
+
+/// One elimination step: its pivot node(s), the inverse of its `D` block and the range of its
+/// column(s) of `L` in the factor arrays.
+#[derive(Debug, Clone, Copy)]
+enum Step {
+    One {
+        node: usize,
+        inverse: f64,
+        start: usize,
+        end: usize,
+    },
+    /// `inverse` is `D^{-1}` of the block `[a_pp, a_pr; a_pr, a_rr]` as `[pp, pr, rr]`.
+    Two {
+        first: usize,
+        second: usize,
+        inverse: [f64; 3],
+        start: usize,
+        end: usize,
+    },
+}
+
+/// A reusable numeric factorization for matrices of one [`Analysis`].
+///
+/// Work arrays are allocated once; each [`Factorization::factor`] clears only the entries the
+/// previous factor touched.
+#[derive(Debug, Clone)]
+pub struct Factorization {
+    n: usize,
+    /// The active matrix's lower triangle: entry (i, j), i >= j, at `i * n + j`.
+    dense: Vec<f64>,
+    /// True when `dense` may hold values outside the recorded steps (after a failure).
+    dirty: bool,
+    graph: BitMatrix,
+    eliminated: Vec<bool>,
+    /// Current degree of every node in the elimination graph.
+    degree: Vec<usize>,
+    /// Failed the 1x1 tests since its column last changed.
+    failed: Vec<bool>,
+    /// Largest off-diagonal magnitude of each column and its row, NaN when not known for
+    /// the column's current values: Bunch-Kaufman's lambda and sigma, asked again and again
+    /// for nodes that keep failing and for hubs coupled to many candidates.
+    column_max: Vec<(f64, usize)>,
+    /// For a failed node: the fill and partner of the 2x2 pivot Bunch-Kaufman proposed.
+    two_by_two: Vec<Option<(usize, usize)>>,
+    /// Untried or retried nodes by degree.
+    singles: Buckets,
+    /// Failed nodes with a proposed 2x2 pivot, by that pivot's fill.
+    pairs: Buckets,
+    /// The pivots of the last successful factorization, `(p, NO_PARTNER)` for 1x1 ones:
+    /// replayed first by the next one (IPOPT refactorizes one structure with slowly changing
+    /// values, so the previous choice almost always passes the stability tests again).
+    plan: Vec<(usize, usize)>,
+    /// True while pivots are chosen dynamically (the queues are maintained).
+    dynamic: bool,
+    /// Nodes eliminated so far in this factorization.
+    done: usize,
+    /// Set when the remaining nodes form a clique: the rest is factorized densely.
+    complete: bool,
+    /// The dense tail: its nodes and their contiguous `m x m` matrix.
+    tail_nodes: Vec<usize>,
+    tail: Vec<f64>,
+    row_scale: Vec<f64>,
+    steps: Vec<Step>,
+    rows: Vec<usize>,
+    first: Vec<f64>,
+    second: Vec<f64>,
+    inertia: Option<Inertia>,
+    pivot_threshold: f64,
+    neighbours: Vec<usize>,
+    words: Vec<u64>,
+    column: Vec<f64>,
+    column2: Vec<f64>,
+}
+
+impl Factorization {
+    /// Work space for matrices of `analysis`, accepting a 1x1 pivot whose magnitude is at least
+    /// 0.01 times the largest entry of its column (MA57's default threshold; Bunch-Kaufman's
+    /// rules decide otherwise).
+    pub fn new(analysis: &Analysis) -> Self {
+        let n = analysis.dimension();
+        Self {
+            n,
+            dense: vec![0.0; n * n],
+            dirty: false,
+            graph: analysis.adjacency().clone(),
+            eliminated: vec![false; n],
+            degree: vec![0; n],
+            failed: vec![false; n],
+            column_max: vec![(f64::NAN, usize::MAX); n],
+            two_by_two: vec![None; n],
+            singles: Buckets::new(n, n),
+            pairs: Buckets::new(n, n),
+            plan: Vec::new(),
+            dynamic: false,
+            done: 0,
+            complete: false,
+            tail_nodes: Vec::with_capacity(n),
+            tail: Vec::new(),
+            row_scale: vec![0.0; n],
+            steps: Vec::with_capacity(n),
+            rows: Vec::new(),
+            first: Vec::new(),
+            second: Vec::new(),
+            inertia: None,
+            pivot_threshold: 0.01,
+            neighbours: Vec::with_capacity(n),
+            words: Vec::new(),
+            column: Vec::with_capacity(n),
+            column2: Vec::with_capacity(n),
+        }
+    }
+
+    /// Sets the relative threshold in `(0, 1]` for accepting a diagonal pivot before the
+    /// Bunch-Kaufman tests (smaller: less fill, larger: more stable).
+    pub fn with_pivot_threshold(mut self, threshold: f64) -> Self {
+        self.pivot_threshold = threshold.clamp(f64::MIN_POSITIVE, 1.0);
+        self
+    }
+
+    /// The inertia of the last successful factorization.
+    pub fn inertia(&self) -> Option<Inertia> {
+        self.inertia
+    }
+
+    /// Entries of `L` outside `D`'s blocks in the last factorization.
+    pub fn factor_entries(&self) -> usize {
+        self.steps
+            .iter()
+            .map(|step| match *step {
+                Step::One { start, end, .. } => end - start,
+                Step::Two { start, end, .. } => 2 * (end - start),
+            })
+            .sum()
+    }
+
+    /// Multiply-adds of the last factorization's rank-1/rank-2 updates (one triangle), the
+    /// measure of its cost, and the largest column of `L`.
+    pub fn update_work(&self) -> (usize, usize) {
+        let mut work = 0;
+        let mut widest = 0;
+        for step in &self.steps {
+            let (len, rank) = match *step {
+                Step::One { start, end, .. } => (end - start, 1),
+                Step::Two { start, end, .. } => (end - start, 2),
+            };
+            work += rank * len * (len + 1) / 2;
+            widest = widest.max(len);
+        }
+        (work, widest)
+    }
+
+    /// Number of 2x2 pivots in the last factorization.
+    pub fn two_by_two_pivots(&self) -> usize {
+        self.steps
+            .iter()
+            .filter(|s| matches!(s, Step::Two { .. }))
+            .count()
+    }
+
+    #[inline]
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.dense[i.max(j) * self.n + i.min(j)]
+    }
+
+    /// Zeroes entry (i, j) = (j, i).
+    fn zero(&mut self, i: usize, j: usize) {
+        self.dense[i.max(j) * self.n + i.min(j)] = 0.0;
+    }
+
+    /// Factorizes the matrix whose entries (in the order of `analysis`) are `values`.
+    pub fn factor(&mut self, analysis: &Analysis, values: &[f64]) -> Result<Inertia, KktError> {
+        if values.len() != analysis.entries() {
+            return Err(KktError::ValueCount {
+                got: values.len(),
+                expected: analysis.entries(),
+            });
+        }
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(KktError::NonFinite(k));
+        }
+        if analysis.dimension() != self.n {
+            *self = Self::new(analysis).with_pivot_threshold(self.pivot_threshold);
+        }
+        self.inertia = None;
+        self.clear();
+        self.row_scale.fill(0.0);
+        for (&(hi, lo), &v) in analysis.normalized_entries().iter().zip(values) {
+            let (hi, lo) = (hi as usize, lo as usize);
+            self.dense[hi * self.n + lo] += v;
+            self.row_scale[hi] = self.row_scale[hi].max(v.abs());
+            self.row_scale[lo] = self.row_scale[lo].max(v.abs());
+        }
+        self.graph.copy_from(analysis.adjacency());
+        self.eliminated.fill(false);
+        let result = self.eliminate_all();
+        match &result {
+            Ok(_) => {
+                self.plan.clear();
+                self.plan.extend(self.steps.iter().map(|step| match *step {
+                    Step::One { node, .. } => (node, NO_PARTNER),
+                    Step::Two { first, second, .. } => (first, second),
+                }));
+            }
+            Err(_) => {
+                self.dirty = true;
+                self.steps.clear();
+            }
+        }
+        let inertia = result?;
+        self.inertia = Some(inertia);
+        Ok(inertia)
+    }
+
+    /// Zeroes what the previous factorization left in the dense array.
+    fn clear(&mut self) {
+        if self.dirty {
+            self.dense.fill(0.0);
+            self.dirty = false;
+        } else {
+            for s in 0..self.steps.len() {
+                match self.steps[s] {
+                    Step::One {
+                        node, start, end, ..
+                    } => {
+                        self.zero(node, node);
+                        for k in start..end {
+                            self.zero(self.rows[k], node);
+                        }
+                    }
+                    Step::Two {
+                        first,
+                        second,
+                        start,
+                        end,
+                        ..
+                    } => {
+                        self.zero(first, first);
+                        self.zero(second, second);
+                        self.zero(first, second);
+                        for k in start..end {
+                            self.zero(self.rows[k], first);
+                            self.zero(self.rows[k], second);
+                        }
+                    }
+                }
+            }
+        }
+        self.steps.clear();
+        self.rows.clear();
+        self.first.clear();
+        self.second.clear();
+    }
+
+    /// Minimum degree among the acceptable pivots: each round takes the node of least current
+    /// degree that has not failed Bunch-Kaufman's 1x1 tests since its column last changed, or
+    /// a remembered 2x2 pivot if that creates less fill. A failed node is retried once an
+    /// elimination touches it; every pivot is re-checked with fresh values before use.
+    fn eliminate_all(&mut self) -> Result<Inertia, KktError> {
+        let n = self.n;
+        let mut inertia = Inertia::default();
+        let mut remaining = n;
+        self.column_max.fill((f64::NAN, usize::MAX));
+        self.dynamic = false;
+        self.done = 0;
+        self.complete = false;
+        let plan = std::mem::take(&mut self.plan);
+        for &(p, r) in &plan {
+            // The plan is followed while Bunch-Kaufman's rules, on the current values, pick
+            // the same pivot again.
+            if self.eliminated[p] || (r != NO_PARTNER && self.eliminated[r]) {
+                break;
+            }
+            let accepted = match self.bunch_kaufman(p) {
+                Ok(Choice::One(q)) => r == NO_PARTNER && q == p,
+                Ok(Choice::Two(a, b)) => a == p && b == r,
+                Err(_) => false,
+            };
+            if !accepted {
+                break;
+            }
+            remaining -= if r == NO_PARTNER {
+                self.eliminate_one(p, &mut inertia)
+            } else {
+                self.eliminate_two(p, r, &mut inertia)
+            };
+            if self.complete {
+                break;
+            }
+        }
+        self.plan = plan;
+        if self.complete {
+            self.factor_dense_tail(&mut inertia)?;
+            return Ok(inertia);
+        }
+        self.dynamic = true;
+        self.failed.fill(false);
+        self.two_by_two.fill(None);
+        self.singles.clear();
+        self.pairs.clear();
+        for i in 0..n {
+            if !self.eliminated[i] {
+                self.degree[i] = self.graph.count_row(i);
+                self.singles.insert(i, self.degree[i]);
+            }
+        }
+        while remaining > 0 {
+            let (single, single_degree) = match self.singles.lowest() {
+                Some((p, d)) => (Some(p), d),
+                None => (None, usize::MAX),
+            };
+            let (pair, pair_degree) = match self.pairs.lowest() {
+                Some((p, d)) => (Some(p), d),
+                None => (None, usize::MAX),
+            };
+            let eliminated = if let Some(p) = single.filter(|_| single_degree <= pair_degree) {
+                match self.bunch_kaufman(p)? {
+                    Choice::One(q) if q == p => self.eliminate_one(p, &mut inertia),
+                    Choice::One(_) => {
+                        self.failed[p] = true;
+                        self.singles.remove(p);
+                        0
+                    }
+                    Choice::Two(a, b) => {
+                        self.failed[p] = true;
+                        self.singles.remove(p);
+                        let other = if a == p { b } else { a };
+                        let cost = self.union_degree(p, other);
+                        self.two_by_two[p] = Some((cost, other));
+                        self.pairs.insert(p, cost);
+                        0
+                    }
+                }
+            } else if let Some(p) = pair {
+                self.eliminate_choice(p, &mut inertia)?
+            } else {
+                let p = (0..n)
+                    .filter(|&i| !self.eliminated[i])
+                    .min_by_key(|&i| self.degree[i])
+                    .ok_or(KktError::Singular(self.steps.len()))?;
+                self.eliminate_choice(p, &mut inertia)?
+            };
+            remaining -= eliminated;
+            if self.complete {
+                self.factor_dense_tail(&mut inertia)?;
+                break;
+            }
+        }
+        Ok(inertia)
+    }
+
+    /// Eliminates whatever Bunch-Kaufman's rules choose for candidate `p`; returns the number
+    /// of nodes eliminated.
+    fn eliminate_choice(&mut self, p: usize, inertia: &mut Inertia) -> Result<usize, KktError> {
+        Ok(match self.bunch_kaufman(p)? {
+            Choice::One(q) => self.eliminate_one(q, inertia),
+            Choice::Two(a, b) => self.eliminate_two(a, b, inertia),
+        })
+    }
+
+    /// Active neighbours of the pair `p`, `r` besides themselves.
+    fn union_degree(&self, p: usize, r: usize) -> usize {
+        let both: usize = self
+            .graph
+            .row(p)
+            .iter()
+            .zip(self.graph.row(r))
+            .map(|(a, b)| (a | b).count_ones() as usize)
+            .sum();
+        both.saturating_sub(2)
+    }
+
+    /// Bunch-Kaufman's pivot for candidate `p`, with the 1x1 test relaxed to the pivot
+    /// threshold; an error if `p`'s diagonal and coupling are both zero.
+    fn bunch_kaufman(&mut self, p: usize) -> Result<Choice, KktError> {
+        let step = self.steps.len();
+        let (lambda, r) = self.column_peak(p);
+        let app = self.at(p, p).abs();
+        let tolerance = ZERO_PIVOT_RELATIVE * self.row_scale[p];
+        if lambda <= tolerance {
+            if app <= tolerance {
+                return Err(KktError::Singular(step));
+            }
+            return Ok(Choice::One(p));
+        }
+        if app >= self.pivot_threshold * lambda {
+            return Ok(Choice::One(p));
+        }
+        let (sigma, _) = self.column_peak(r);
+        Ok(if app * sigma >= BUNCH_KAUFMAN_ALPHA * lambda * lambda {
+            Choice::One(p)
+        } else if self.at(r, r).abs() >= BUNCH_KAUFMAN_ALPHA * sigma {
+            Choice::One(r)
+        } else {
+            Choice::Two(p, r)
+        })
+    }
+
+    /// The largest off-diagonal magnitude in column `q` among the active nodes, and its row
+    /// (`usize::MAX` for an empty column).
+    fn column_peak(&mut self, q: usize) -> (f64, usize) {
+        let cached = self.column_max[q];
+        if !cached.0.is_nan() {
+            return cached;
+        }
+        let n = self.n;
+        let (mut peak, mut row) = (0.0_f64, usize::MAX);
+        // Neighbours below q are in q's stored row, those above in its stored column.
+        let stored_row = &self.dense[q * n..q * n + q];
+        for (w, &word) in self.graph.row(q).iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let i = w * 64 + bits.trailing_zeros() as usize;
+                let v = if i < q {
+                    stored_row[i].abs()
+                } else {
+                    self.dense[i * n + q].abs()
+                };
+                if v > peak {
+                    peak = v;
+                    row = i;
+                }
+                bits &= bits - 1;
+            }
+        }
+        self.column_max[q] = (peak, row);
+        (peak, row)
+    }
+
+    /// Takes the pivot `q` out of the queues and marks its neighbours as changed.
+    fn touch_neighbours(&mut self, q: usize) {
+        for &i in &self.neighbours {
+            self.column_max[i].0 = f64::NAN;
+        }
+        if !self.dynamic {
+            return;
+        }
+        self.singles.remove(q);
+        self.pairs.remove(q);
+        for &i in &self.neighbours {
+            self.degree[i] = self.graph.count_row(i);
+            self.failed[i] = false;
+            self.two_by_two[i] = None;
+            self.pairs.remove(i);
+            self.singles.remove(i);
+            self.singles.insert(i, self.degree[i]);
+        }
+    }
+
+    /// Eliminates `q` with a 1x1 pivot; returns 1.
+    fn eliminate_one(&mut self, q: usize, inertia: &mut Inertia) -> usize {
+        let n = self.n;
+        self.neighbours.clear();
+        push_ones(self.graph.row(q), &mut self.neighbours);
+        let d = self.at(q, q);
+        if d > 0.0 {
+            inertia.positive += 1;
+        } else {
+            inertia.negative += 1;
+        }
+        let inverse = 1.0 / d;
+        let start = self.rows.len();
+        self.column.clear();
+        for k in 0..self.neighbours.len() {
+            let i = self.neighbours[k];
+            let c = self.at(q, i);
+            self.column.push(c);
+            self.rows.push(i);
+            self.first.push(c * inverse);
+            self.second.push(0.0);
+        }
+        let ls = &self.first[start..];
+        for (a, &ia) in self.neighbours.iter().enumerate() {
+            let la = ls[a];
+            if la == 0.0 {
+                continue;
+            }
+            // Neighbours are sorted: the first a + 1 are the row's lower-triangle part.
+            let row = &mut self.dense[ia * n..ia * n + ia + 1];
+            for (&ib, &c) in self.neighbours[..=a].iter().zip(&self.column) {
+                row[ib] -= la * c;
+            }
+        }
+        eliminate(&mut self.graph, q, &self.neighbours, &mut self.words);
+        self.eliminated[q] = true;
+        self.steps.push(Step::One {
+            node: q,
+            inverse,
+            start,
+            end: self.rows.len(),
+        });
+        self.touch_neighbours(q);
+        self.note_elimination(1);
+        1
+    }
+
+    /// Eliminates `p` and `r` together with the 2x2 pivot `[a_pp, a_pr; a_pr, a_rr]`;
+    /// returns 2.
+    fn eliminate_two(&mut self, p: usize, r: usize, inertia: &mut Inertia) -> usize {
+        let n = self.n;
+        self.words.clear();
+        self.words.extend_from_slice(self.graph.row(p));
+        for (w, &o) in self.words.iter_mut().zip(self.graph.row(r)) {
+            *w |= o;
+        }
+        self.words[p / 64] &= !(1 << (p % 64));
+        self.words[r / 64] &= !(1 << (r % 64));
+        self.neighbours.clear();
+        push_ones(&self.words, &mut self.neighbours);
+
+        let (a, b, c) = (self.at(p, p), self.at(p, r), self.at(r, r));
+        let det = a * c - b * b;
+        count_two(inertia, a, c, det);
+        let inverse = [c / det, -b / det, a / det];
+        let start = self.rows.len();
+        self.column.clear();
+        self.column2.clear();
+        for k in 0..self.neighbours.len() {
+            let i = self.neighbours[k];
+            let (c1, c2) = (self.at(p, i), self.at(r, i));
+            self.column.push(c1);
+            self.column2.push(c2);
+            self.rows.push(i);
+            self.first.push(c1 * inverse[0] + c2 * inverse[1]);
+            self.second.push(c1 * inverse[1] + c2 * inverse[2]);
+        }
+        let (l1, l2) = (&self.first[start..], &self.second[start..]);
+        for (k, &ia) in self.neighbours.iter().enumerate() {
+            let (la1, la2) = (l1[k], l2[k]);
+            let row = &mut self.dense[ia * n..ia * n + ia + 1];
+            for (m, &ib) in self.neighbours[..=k].iter().enumerate() {
+                row[ib] -= la1 * self.column[m] + la2 * self.column2[m];
+            }
+        }
+        for &i in &self.neighbours {
+            self.graph.or_row(i, &self.words);
+            self.graph.clear(i, i);
+            self.graph.clear(i, p);
+            self.graph.clear(i, r);
+        }
+        self.eliminated[p] = true;
+        self.eliminated[r] = true;
+        self.steps.push(Step::Two {
+            first: p,
+            second: r,
+            inverse,
+            start,
+            end: self.rows.len(),
+        });
+        if self.dynamic {
+            self.singles.remove(r);
+            self.pairs.remove(r);
+        }
+        self.touch_neighbours(p);
+        self.note_elimination(2);
+        2
+    }
+
+    /// Counts eliminated nodes; when the last pivot was coupled to every remaining node, its
+    /// elimination made them a clique, and a dense factorization of the rest is cheaper than
+    /// indexed sparse updates.
+    fn note_elimination(&mut self, count: usize) {
+        self.done += count;
+        let remaining = self.n - self.done;
+        if remaining >= DENSE_TAIL_MIN && self.neighbours.len() == remaining {
+            self.complete = true;
+        }
+    }
+
+    /// Factorizes the remaining nodes (a clique, listed in `self.neighbours`) with dense
+    /// Bunch-Kaufman pivoting on a contiguous copy, and records the steps like sparse ones.
+    fn factor_dense_tail(&mut self, inertia: &mut Inertia) -> Result<(), KktError> {
+        let n = self.n;
+        self.tail_nodes.clear();
+        self.tail_nodes.extend_from_slice(&self.neighbours);
+        let m = self.tail_nodes.len();
+        self.tail.clear();
+        self.tail.resize(m * m, 0.0);
+        for (a, &i) in self.tail_nodes.iter().enumerate() {
+            for (b, &j) in self.tail_nodes.iter().enumerate() {
+                self.tail[a * m + b] = self.dense[i.max(j) * n + i.min(j)];
+            }
+        }
+        let t = &mut self.tail;
+        let nodes = &mut self.tail_nodes;
+        let mut k = 0;
+        while k < m {
+            let (mut lambda, mut r) = (0.0_f64, k);
+            for i in k + 1..m {
+                let v = t[i * m + k].abs();
+                if v > lambda {
+                    lambda = v;
+                    r = i;
+                }
+            }
+            let akk = t[k * m + k].abs();
+            let tolerance = ZERO_PIVOT_RELATIVE * self.row_scale[nodes[k]];
+            let two = if lambda <= tolerance {
+                if akk <= tolerance {
+                    return Err(KktError::Singular(self.steps.len()));
+                }
+                false
+            } else if akk >= BUNCH_KAUFMAN_ALPHA * lambda {
+                false
+            } else {
+                let mut sigma = 0.0_f64;
+                for i in k..m {
+                    if i != r {
+                        sigma = sigma.max(t[i * m + r].abs());
+                    }
+                }
+                if akk * sigma >= BUNCH_KAUFMAN_ALPHA * lambda * lambda {
+                    false
+                } else if t[r * m + r].abs() >= BUNCH_KAUFMAN_ALPHA * sigma {
+                    swap_symmetric(t, m, k, r);
+                    nodes.swap(k, r);
+                    false
+                } else {
+                    swap_symmetric(t, m, k + 1, r);
+                    nodes.swap(k + 1, r);
+                    true
+                }
+            };
+            let start = self.rows.len();
+            if two {
+                let (a, b, c) = (t[k * m + k], t[(k + 1) * m + k], t[(k + 1) * m + k + 1]);
+                let det = a * c - b * b;
+                count_two(inertia, a, c, det);
+                let inverse = [c / det, -b / det, a / det];
+                for i in k + 2..m {
+                    let (c1, c2) = (t[i * m + k], t[i * m + k + 1]);
+                    let (l1, l2) = (
+                        c1 * inverse[0] + c2 * inverse[1],
+                        c1 * inverse[1] + c2 * inverse[2],
+                    );
+                    self.rows.push(nodes[i]);
+                    self.first.push(l1);
+                    self.second.push(l2);
+                }
+                for (offset, i) in (k + 2..m).enumerate() {
+                    let (l1, l2) = (self.first[start + offset], self.second[start + offset]);
+                    let (upper, lower) = t.split_at_mut(i * m);
+                    let pivot_rows = &upper[k * m..(k + 2) * m];
+                    let row = &mut lower[..m];
+                    for j in k + 2..m {
+                        row[j] -= l1 * pivot_rows[j] + l2 * pivot_rows[m + j];
+                    }
+                }
+                self.steps.push(Step::Two {
+                    first: nodes[k],
+                    second: nodes[k + 1],
+                    inverse,
+                    start,
+                    end: self.rows.len(),
+                });
+                k += 2;
+            } else {
+                let d = t[k * m + k];
+                if d > 0.0 {
+                    inertia.positive += 1;
+                } else {
+                    inertia.negative += 1;
+                }
+                let inverse = 1.0 / d;
+                for i in k + 1..m {
+                    self.rows.push(nodes[i]);
+                    self.first.push(t[i * m + k] * inverse);
+                    self.second.push(0.0);
+                }
+                for (offset, i) in (k + 1..m).enumerate() {
+                    let l = self.first[start + offset];
+                    if l == 0.0 {
+                        continue;
+                    }
+                    let (upper, lower) = t.split_at_mut(i * m);
+                    let pivot_row = &upper[k * m..(k + 1) * m];
+                    let row = &mut lower[..m];
+                    for j in k + 1..m {
+                        row[j] -= l * pivot_row[j];
+                    }
+                }
+                self.steps.push(Step::One {
+                    node: nodes[k],
+                    inverse,
+                    start,
+                    end: self.rows.len(),
+                });
+                k += 1;
+            }
+        }
+        for &i in self.tail_nodes.iter() {
+            self.eliminated[i] = true;
+        }
+        self.done = n;
+        Ok(())
+    }
+
+    /// Overwrites `rhs` (length n) with the solution of `A x = rhs`.
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), KktError> {
+        if self.inertia.is_none() {
+            return Err(KktError::Solve("no successful factorization".into()));
+        }
+        if rhs.len() != self.n {
+            return Err(KktError::Solve(format!(
+                "right-hand side of length {} for n = {}",
+                rhs.len(),
+                self.n
+            )));
+        }
+        self.substitute(rhs);
+        Ok(())
+    }
+
+    /// Forward substitution with `L`, the `D` solve and back substitution with `L^T`.
+    fn substitute(&self, rhs: &mut [f64]) {
+        for step in &self.steps {
+            match *step {
+                Step::One {
+                    node,
+                    inverse,
+                    start,
+                    end,
+                } => {
+                    let x = rhs[node];
+                    for k in start..end {
+                        rhs[self.rows[k]] -= self.first[k] * x;
+                    }
+                    rhs[node] = x * inverse;
+                }
+                Step::Two {
+                    first,
+                    second,
+                    inverse,
+                    start,
+                    end,
+                } => {
+                    let (x, y) = (rhs[first], rhs[second]);
+                    for k in start..end {
+                        rhs[self.rows[k]] -= self.first[k] * x + self.second[k] * y;
+                    }
+                    rhs[first] = inverse[0] * x + inverse[1] * y;
+                    rhs[second] = inverse[1] * x + inverse[2] * y;
+                }
+            }
+        }
+        for step in self.steps.iter().rev() {
+            match *step {
+                Step::One {
+                    node, start, end, ..
+                } => {
+                    let mut x = rhs[node];
+                    for k in start..end {
+                        x -= self.first[k] * rhs[self.rows[k]];
+                    }
+                    rhs[node] = x;
+                }
+                Step::Two {
+                    first,
+                    second,
+                    start,
+                    end,
+                    ..
+                } => {
+                    let (mut x, mut y) = (rhs[first], rhs[second]);
+                    for k in start..end {
+                        let v = rhs[self.rows[k]];
+                        x -= self.first[k] * v;
+                        y -= self.second[k] * v;
+                    }
+                    rhs[first] = x;
+                    rhs[second] = y;
+                }
+            }
+        }
+    }
+}

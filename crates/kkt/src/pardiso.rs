@@ -1,0 +1,287 @@
+//! The Pardiso 4 C interface (the subset IPOPT 3.11's `PardisoSolverInterface` uses), so that
+//! IPOPT's `linear_solver pardiso` runs [`Analysis`] and [`Factorization`].
+//!
+//! IPOPT's loader (`PardisoLoader.c`) opens the library, finds `pardiso_ipopt_newinterface`
+//! (which selects the Pardiso >= 4 signatures below) and calls:
+//! - `pardisoinit` once per solver instance, which must clear the 64 handle slots `PT`;
+//! - `pardiso` with `MTYPE = -2` (real symmetric indefinite) on the upper triangle in one-based
+//!   compressed rows, in phase 11 (analysis), 22 (factorization: `IPARM[21]`/`IPARM[22]` are
+//!   the numbers of positive/negative eigenvalues, `IPARM[13]` the perturbed pivots, always 0
+//!   here; `ERROR = -4` reports a singular matrix, which IPOPT answers by regularizing), 33
+//!   (solve, in place when `IPARM[5] = 1`) and -1 (release).
+//!
+//! The instance lives behind `PT[0]`. Every entry point catches panics, so none unwinds into
+//! IPOPT; a panic is reported as error -5.
+
+use std::ffi::{c_int, c_void};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use crate::{Analysis, Factorization, KktError};
+
+/// Pardiso's error codes that IPOPT distinguishes.
+const OK: c_int = 0;
+const INPUT_INCONSISTENT: c_int = -1;
+const ZERO_PIVOT: c_int = -4;
+const INTERNAL: c_int = -5;
+
+/// `IPARM` and `DPARM` have 64 entries; `PT` has 64 handle slots.
+const PARAMETERS: usize = 64;
+
+/// One solver instance: the analysed structure and its factorization.
+struct Instance {
+    analysis: Analysis,
+    factorization: Factorization,
+}
+
+/// Selects the Pardiso >= 4.0 calling convention in IPOPT's loader; never called.
+#[unsafe(no_mangle)]
+pub extern "C" fn pardiso_ipopt_newinterface() {}
+
+/// Initialises a solver handle (`PT`, 64 slots) and default parameters.
+///
+/// # Safety
+/// Non-null pointers must point to 64 writable slots (`pt`, `iparm`, `dparm`) or one
+/// writable integer (`error`).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn pardisoinit(
+    pt: *mut *mut c_void,
+    _mtype: *const c_int,
+    _solver: *const c_int,
+    iparm: *mut c_int,
+    dparm: *mut f64,
+    error: *mut c_int,
+) {
+    // SAFETY: the caller guarantees 64 slots behind each non-null array pointer.
+    unsafe {
+        if !pt.is_null() {
+            std::slice::from_raw_parts_mut(pt, PARAMETERS).fill(std::ptr::null_mut());
+        }
+        if !iparm.is_null() {
+            std::slice::from_raw_parts_mut(iparm, PARAMETERS).fill(0);
+        }
+        if !dparm.is_null() {
+            std::slice::from_raw_parts_mut(dparm, PARAMETERS).fill(0.0);
+        }
+        if !error.is_null() {
+            *error = if pt.is_null() { INPUT_INCONSISTENT } else { OK };
+        }
+    }
+}
+
+/// Runs phase `*phase` (11, 12, 13, 22, 23, 33 or -1) on the instance behind `pt[0]`.
+///
+/// # Safety
+/// The pointers must follow the Pardiso 4 contract: `pt` as set by [`pardisoinit`], `ia` of
+/// n + 1 and `ja`/`a` of `ia[n] - 1` entries for the phases that read them, `b` and `x` of
+/// `n * nrhs` numbers for the solve, `iparm` of 64 integers, `error` one integer.
+#[unsafe(no_mangle)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn pardiso(
+    pt: *mut *mut c_void,
+    _maxfct: *const c_int,
+    _mnum: *const c_int,
+    mtype: *const c_int,
+    phase: *const c_int,
+    n: *const c_int,
+    a: *const f64,
+    ia: *const c_int,
+    ja: *const c_int,
+    _perm: *const c_int,
+    nrhs: *const c_int,
+    iparm: *mut c_int,
+    _msglvl: *const c_int,
+    b: *mut f64,
+    x: *mut f64,
+    error: *mut c_int,
+    _dparm: *mut f64,
+) {
+    let call = Call {
+        pt,
+        mtype,
+        phase,
+        n,
+        a,
+        ia,
+        ja,
+        nrhs,
+        iparm,
+        b,
+        x,
+    };
+    // SAFETY: forwarded from the caller.
+    let code = catch_unwind(AssertUnwindSafe(|| unsafe { call.run() })).unwrap_or(INTERNAL);
+    if !error.is_null() {
+        // SAFETY: non-null and writable by the contract.
+        unsafe { *error = code };
+    }
+}
+
+/// The arguments of one `pardiso` call that the phases read.
+struct Call {
+    pt: *mut *mut c_void,
+    mtype: *const c_int,
+    phase: *const c_int,
+    n: *const c_int,
+    a: *const f64,
+    ia: *const c_int,
+    ja: *const c_int,
+    nrhs: *const c_int,
+    iparm: *mut c_int,
+    b: *mut f64,
+    x: *mut f64,
+}
+
+impl Call {
+    /// # Safety
+    /// See [`pardiso`].
+    unsafe fn run(&self) -> c_int {
+        if self.pt.is_null() || self.phase.is_null() || self.iparm.is_null() {
+            return INPUT_INCONSISTENT;
+        }
+        // SAFETY: checked non-null; the contract gives 64 slots.
+        let (phase, iparm) = unsafe {
+            (
+                *self.phase,
+                std::slice::from_raw_parts_mut(self.iparm, PARAMETERS),
+            )
+        };
+        if phase == -1 || phase == 0 {
+            // SAFETY: pt[0] is null or an instance created below.
+            unsafe { self.release() };
+            return OK;
+        }
+        let (start, end) = (phase / 10, phase % 10);
+        if !(1..=3).contains(&start) || !(start..=3).contains(&end) {
+            return INPUT_INCONSISTENT;
+        }
+        // SAFETY: read only after the null checks.
+        let (mtype, n) = unsafe {
+            if self.mtype.is_null() || self.n.is_null() {
+                return INPUT_INCONSISTENT;
+            }
+            (*self.mtype, *self.n)
+        };
+        let Ok(n) = usize::try_from(n) else {
+            return INPUT_INCONSISTENT;
+        };
+        if mtype != -2 && mtype != 2 {
+            return INPUT_INCONSISTENT;
+        }
+        if start == 1 {
+            // SAFETY: ia, ja as in the contract.
+            let Some((ia, ja)) = (unsafe { self.structure(n) }) else {
+                return INPUT_INCONSISTENT;
+            };
+            match Analysis::from_one_based_csr(n, ia, ja) {
+                Ok(analysis) => {
+                    // SAFETY: pt[0] is null or an instance created here.
+                    unsafe {
+                        self.release();
+                        let factorization = Factorization::new(&analysis);
+                        *self.pt = Box::into_raw(Box::new(Instance {
+                            analysis,
+                            factorization,
+                        }))
+                        .cast();
+                    }
+                }
+                Err(_) => return INPUT_INCONSISTENT,
+            }
+        }
+        // SAFETY: pt[0] is null or an instance created above, owned by this handle.
+        let Some(instance) = (unsafe { self.pt.read().cast::<Instance>().as_mut() }) else {
+            return INPUT_INCONSISTENT;
+        };
+        if instance.analysis.dimension() != n {
+            return INPUT_INCONSISTENT;
+        }
+        if start <= 2 && end >= 2 {
+            let entries = instance.analysis.entries();
+            if self.a.is_null() && entries > 0 {
+                return INPUT_INCONSISTENT;
+            }
+            let values = if entries == 0 {
+                &[][..]
+            } else {
+                // SAFETY: `a` holds ia[n] - 1 = entries numbers.
+                unsafe { std::slice::from_raw_parts(self.a, entries) }
+            };
+            match instance.factorization.factor(&instance.analysis, values) {
+                Ok(inertia) => {
+                    iparm[21] = c_int::try_from(inertia.positive).unwrap_or(c_int::MAX);
+                    iparm[22] = c_int::try_from(inertia.negative).unwrap_or(c_int::MAX);
+                    iparm[13] = 0;
+                    iparm[17] = c_int::try_from(instance.factorization.factor_entries() + n)
+                        .unwrap_or(c_int::MAX);
+                }
+                Err(KktError::Singular(_)) => return ZERO_PIVOT,
+                Err(_) => return INPUT_INCONSISTENT,
+            }
+        }
+        if end == 3 {
+            // SAFETY: b and x as in the contract.
+            return unsafe { self.solve(instance, n, iparm) };
+        }
+        OK
+    }
+
+    /// # Safety
+    /// `ia` must hold n + 1 and `ja` `ia[n] - 1` integers.
+    unsafe fn structure(&self, n: usize) -> Option<(&[c_int], &[c_int])> {
+        if self.ia.is_null() || self.ja.is_null() {
+            return None;
+        }
+        // SAFETY: by the contract.
+        let ia = unsafe { std::slice::from_raw_parts(self.ia, n + 1) };
+        let nnz = usize::try_from(ia[n].checked_sub(1)?).ok()?;
+        // SAFETY: by the contract.
+        Some((ia, unsafe { std::slice::from_raw_parts(self.ja, nnz) }))
+    }
+
+    /// # Safety
+    /// `b` (and `x` unless `iparm[5] = 1`) must hold `n * nrhs` numbers.
+    unsafe fn solve(&self, instance: &mut Instance, n: usize, iparm: &mut [c_int]) -> c_int {
+        if self.nrhs.is_null() || self.b.is_null() {
+            return INPUT_INCONSISTENT;
+        }
+        // SAFETY: checked non-null.
+        let Ok(nrhs) = usize::try_from(unsafe { *self.nrhs }) else {
+            return INPUT_INCONSISTENT;
+        };
+        // SAFETY: by the contract.
+        let b = unsafe { std::slice::from_raw_parts_mut(self.b, n * nrhs) };
+        let target = if iparm[5] == 1 {
+            b
+        } else {
+            if self.x.is_null() {
+                return INPUT_INCONSISTENT;
+            }
+            // SAFETY: by the contract; x and b do not overlap.
+            let x = unsafe { std::slice::from_raw_parts_mut(self.x, n * nrhs) };
+            x.copy_from_slice(b);
+            x
+        };
+        for column in target.chunks_exact_mut(n) {
+            if instance.factorization.solve(column).is_err() {
+                return INPUT_INCONSISTENT;
+            }
+        }
+        iparm[6] = 0;
+        OK
+    }
+
+    /// Frees the instance behind `pt[0]`, if any.
+    ///
+    /// # Safety
+    /// `pt[0]` must be null or an instance created by [`Call::run`].
+    unsafe fn release(&self) {
+        // SAFETY: by the contract; the slot is cleared so the instance is freed once.
+        unsafe {
+            let instance = self.pt.read().cast::<Instance>();
+            if !instance.is_null() {
+                drop(Box::from_raw(instance));
+            }
+            *self.pt = std::ptr::null_mut();
+        }
+    }
+}

@@ -1,0 +1,339 @@
+//! The factorization against dense references: inertia from nalgebra's symmetric
+//! eigenvalues, solutions by their residuals, and the Pardiso entry points as IPOPT calls them.
+
+use dcm_kkt::pardiso::{pardiso, pardisoinit};
+use dcm_kkt::{Analysis, Factorization, Inertia, KktError};
+use nalgebra::{DMatrix, DVector};
+
+/// Deterministic numbers in [-1, 1).
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        2.0 * ((self.0 >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    }
+}
+
+/// A sparse symmetric matrix as upper-triangle entries (diagonal always present).
+struct Sparse {
+    n: usize,
+    entries: Vec<(usize, usize)>,
+    values: Vec<f64>,
+}
+
+impl Sparse {
+    fn dense(&self) -> DMatrix<f64> {
+        let mut m = DMatrix::zeros(self.n, self.n);
+        for (&(i, j), &v) in self.entries.iter().zip(&self.values) {
+            m[(i, j)] += v;
+            if i != j {
+                m[(j, i)] += v;
+            }
+        }
+        m
+    }
+}
+
+/// IPOPT's augmented system `[W + delta I, J^T; J, -delta_c I]` for `nx` primal variables
+/// and `m` constraints: a banded indefinite W (a trajectory's local couplings) and a sparse J.
+fn kkt(nx: usize, m: usize, shift: f64, delta_c: f64, rng: &mut Lcg) -> Sparse {
+    let n = nx + m;
+    let mut entries = Vec::new();
+    let mut values = Vec::new();
+    for i in 0..nx {
+        entries.push((i, i));
+        values.push(rng.next() + shift);
+        for j in i + 1..(i + 4).min(nx) {
+            if rng.next() > 0.0 {
+                entries.push((i, j));
+                values.push(rng.next());
+            }
+        }
+    }
+    for c in 0..m {
+        let row = nx + c;
+        let centre = c * nx / m;
+        for j in centre.saturating_sub(2)..(centre + 3).min(nx) {
+            entries.push((j, row));
+            values.push(rng.next() + 2.0 * (j == centre) as u8 as f64);
+        }
+        entries.push((row, row));
+        values.push(-delta_c);
+    }
+    Sparse { n, entries, values }
+}
+
+fn reference_inertia(m: &DMatrix<f64>) -> Inertia {
+    let eigen = m.clone().symmetric_eigen();
+    Inertia {
+        positive: eigen.eigenvalues.iter().filter(|&&e| e > 0.0).count(),
+        negative: eigen.eigenvalues.iter().filter(|&&e| e < 0.0).count(),
+    }
+}
+
+fn relative_residual(m: &DMatrix<f64>, x: &[f64], b: &[f64]) -> f64 {
+    let r = m * DVector::from_column_slice(x) - DVector::from_column_slice(b);
+    r.amax()
+        / (m.amax() * DVector::from_column_slice(x).amax() + DVector::from_column_slice(b).amax())
+}
+
+fn check(matrix: &Sparse, rng: &mut Lcg) -> Factorization {
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    let inertia = factor.factor(&analysis, &matrix.values).unwrap();
+    let dense = matrix.dense();
+    assert_eq!(inertia, reference_inertia(&dense));
+    let b: Vec<f64> = (0..matrix.n).map(|_| rng.next()).collect();
+    let mut x = b.clone();
+    factor.solve(&mut x).unwrap();
+    let residual = relative_residual(&dense, &x, &b);
+    assert!(residual < 1e-12, "relative residual {residual:e}");
+    factor
+}
+
+#[test]
+fn kkt_systems_with_zero_constraint_block_get_exact_inertia_and_solutions() {
+    let mut rng = Lcg(7);
+    for (nx, m, shift) in [(40, 15, 3.0), (60, 30, 0.0), (90, 45, -0.5), (25, 25, 1.0)] {
+        let matrix = kkt(nx, m, shift, 0.0, &mut rng);
+        let factor = check(&matrix, &mut rng);
+        if shift > 1.5 {
+            // W positive definite and J full rank: n positive, m negative eigenvalues.
+            assert_eq!(
+                factor.inertia(),
+                Some(Inertia {
+                    positive: nx,
+                    negative: m
+                })
+            );
+        }
+    }
+}
+
+/// A dense indefinite matrix: the first pivot couples to everything, so all but one node are
+/// factorized by the dense tail, with its own pivoting.
+#[test]
+fn dense_matrices_go_through_the_dense_tail() {
+    let mut rng = Lcg(17);
+    let n = 40;
+    let mut entries = Vec::new();
+    let mut values = Vec::new();
+    for i in 0..n {
+        for j in i..n {
+            entries.push((i, j));
+            // Small diagonal: most pivots need Bunch-Kaufman's 2x2 or swapped 1x1 rules.
+            values.push(if i == j {
+                0.01 * rng.next()
+            } else {
+                rng.next()
+            });
+        }
+    }
+    let matrix = Sparse { n, entries, values };
+    let factor = check(&matrix, &mut rng);
+    // A full factor: every strictly lower entry is in L or in a 2x2 block of D.
+    assert!(factor.two_by_two_pivots() > 0);
+    assert_eq!(
+        factor.factor_entries() + factor.two_by_two_pivots(),
+        n * (n - 1) / 2
+    );
+}
+
+#[test]
+fn regularized_kkt_systems_match_too() {
+    let mut rng = Lcg(11);
+    let matrix = kkt(80, 40, 0.5, 1e-8, &mut rng);
+    check(&matrix, &mut rng);
+}
+
+#[test]
+fn a_zero_diagonal_needs_and_gets_a_two_by_two_pivot() {
+    let matrix = Sparse {
+        n: 2,
+        entries: vec![(0, 0), (0, 1), (1, 1)],
+        values: vec![0.0, 2.0, 0.0],
+    };
+    let factor = check(&matrix, &mut Lcg(3));
+    assert_eq!(factor.two_by_two_pivots(), 1);
+    assert_eq!(
+        factor.inertia(),
+        Some(Inertia {
+            positive: 1,
+            negative: 1
+        })
+    );
+}
+
+#[test]
+fn singular_matrices_are_reported_and_the_next_factorization_is_clean() {
+    let mut rng = Lcg(5);
+    let mut matrix = kkt(30, 10, 3.0, 0.0, &mut rng);
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    let good = matrix.values.clone();
+    // Zero every entry of constraint row 0 (index 30): a zero row and column.
+    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+        if i == 30 || j == 30 {
+            matrix.values[k] = 0.0;
+        }
+    }
+    assert!(matches!(
+        factor.factor(&analysis, &matrix.values),
+        Err(KktError::Singular(_))
+    ));
+    assert!(factor.solve(&mut vec![0.0; matrix.n]).is_err());
+    matrix.values = good;
+    let inertia = factor.factor(&analysis, &matrix.values).unwrap();
+    assert_eq!(inertia, reference_inertia(&matrix.dense()));
+    // Refactorize with other values on the same structure: leftovers would show in x.
+    let other: Vec<f64> = matrix.values.iter().map(|v| v * 1.5 + 0.1).collect();
+    factor.factor(&analysis, &other).unwrap();
+    let scaled = Sparse {
+        n: matrix.n,
+        entries: matrix.entries.clone(),
+        values: other,
+    };
+    let b: Vec<f64> = (0..matrix.n).map(|_| rng.next()).collect();
+    let mut x = b.clone();
+    factor.solve(&mut x).unwrap();
+    assert!(relative_residual(&scaled.dense(), &x, &b) < 1e-12);
+}
+
+#[test]
+fn bad_input_is_rejected() {
+    let analysis = Analysis::new(2, &[(0, 0), (1, 1)]).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    assert!(matches!(
+        factor.factor(&analysis, &[1.0]),
+        Err(KktError::ValueCount {
+            got: 1,
+            expected: 2
+        })
+    ));
+    assert!(matches!(
+        factor.factor(&analysis, &[1.0, f64::NAN]),
+        Err(KktError::NonFinite(1))
+    ));
+    assert!(matches!(
+        Analysis::new(2, &[(0, 2)]),
+        Err(KktError::IndexOutOfRange { .. })
+    ));
+}
+
+/// Phases 11, 22, 33 and -1 through the C entry points on one-based upper-triangle CSR, as
+/// IPOPT's `PardisoSolverInterface` issues them.
+#[test]
+fn the_pardiso_interface_factorizes_reports_inertia_and_solves_in_place() {
+    let mut rng = Lcg(13);
+    let matrix = kkt(50, 20, 0.2, 0.0, &mut rng);
+    let n = matrix.n;
+    let dense = matrix.dense();
+    // Upper-triangle CSR, one-based, entries merged.
+    let mut ia = vec![1i32];
+    let (mut ja, mut a) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        for j in i..n {
+            if dense[(i, j)] != 0.0 || i == j {
+                ja.push(j as i32 + 1);
+                a.push(dense[(i, j)]);
+            }
+        }
+        ia.push(ja.len() as i32 + 1);
+    }
+    let mut pt = [std::ptr::null_mut(); 64];
+    let mut iparm = [0i32; 64];
+    let mut dparm = [0.0; 64];
+    let (mtype, solver, one) = (-2, 0, 1);
+    let mut error = 99;
+    let n_i = n as i32;
+    let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+    let mut rhs = b.clone();
+    let mut x = vec![0.0; n];
+    unsafe {
+        pardisoinit(
+            pt.as_mut_ptr(),
+            &mtype,
+            &solver,
+            iparm.as_mut_ptr(),
+            dparm.as_mut_ptr(),
+            &mut error,
+        );
+        assert_eq!(error, 0);
+        iparm[5] = 1;
+        for phase in [11, 22, 33] {
+            pardiso(
+                pt.as_mut_ptr(),
+                &one,
+                &one,
+                &mtype,
+                &phase,
+                &n_i,
+                a.as_ptr(),
+                ia.as_ptr(),
+                ja.as_ptr(),
+                std::ptr::null(),
+                &one,
+                iparm.as_mut_ptr(),
+                &0,
+                rhs.as_mut_ptr(),
+                x.as_mut_ptr(),
+                &mut error,
+                dparm.as_mut_ptr(),
+            );
+            assert_eq!(error, 0, "phase {phase}");
+        }
+        let expected = reference_inertia(&dense);
+        assert_eq!(iparm[21] as usize, expected.positive);
+        assert_eq!(iparm[22] as usize, expected.negative);
+        assert!(relative_residual(&dense, &rhs, &b) < 1e-12);
+        assert!(!pt[0].is_null());
+        let release = -1;
+        pardiso(
+            pt.as_mut_ptr(),
+            &one,
+            &one,
+            &mtype,
+            &release,
+            &n_i,
+            std::ptr::null(),
+            std::ptr::null(),
+            std::ptr::null(),
+            std::ptr::null(),
+            &one,
+            iparm.as_mut_ptr(),
+            &0,
+            std::ptr::null_mut(),
+            std::ptr::null_mut(),
+            &mut error,
+            dparm.as_mut_ptr(),
+        );
+        assert_eq!(error, 0);
+        assert!(pt[0].is_null());
+        // A solve without an instance is an input error, not a crash.
+        let solve = 33;
+        pardiso(
+            pt.as_mut_ptr(),
+            &one,
+            &one,
+            &mtype,
+            &solve,
+            &n_i,
+            a.as_ptr(),
+            ia.as_ptr(),
+            ja.as_ptr(),
+            std::ptr::null(),
+            &one,
+            iparm.as_mut_ptr(),
+            &0,
+            rhs.as_mut_ptr(),
+            x.as_mut_ptr(),
+            &mut error,
+            dparm.as_mut_ptr(),
+        );
+        assert_eq!(error, -1);
+    }
+}
