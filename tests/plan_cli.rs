@@ -1,6 +1,6 @@
 //! End to end: `hil plan`, as a user runs it, on the paper's 90 deg box task: its exit status,
 //! its JSON (a continuous plan that ends at the goal) and its SVG (well-formed, one band per
-//! swing phase); a bad scenario path; and `hil SCENARIO` still doing the smoke run.
+//! swing phase); a bad scenario path; `hil SCENARIO` still doing the smoke run; and a task that lifts the object as it turns.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -261,4 +261,18 @@ fn a_scenario_without_subcommand_still_runs_the_smoke_run() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}");
     assert!(stdout.contains("weight (at rest)"), "{stdout}");
+}
+
+#[test]
+fn plan_carries_the_goal_translation_as_well_as_the_rotation() {
+    // scenarios/parallelogram_60deg.toml lifts the object 0.1 m while it turns 60 deg; the
+    // outer level plans orientation only, so the lift must come from the inner level.
+    let (code, stdout, run, _) = plan_with_outputs("parallelogram_60deg.toml");
+    assert_eq!(code, Some(0), "{stdout}");
+    let knots = run["plan"]["knots"].as_array().unwrap();
+    let (first, last) = (&knots[0]["pose"], &knots[knots.len() - 1]["pose"]);
+    let lift = num(&last["z"]) - num(&first["z"]);
+    // HOLM's goal band is 1 cm per coordinate (dcm_holm::GoalTolerance::default()).
+    assert!((lift - 0.1).abs() <= 0.01 + 1e-9, "lifted {lift} m");
+    assert!(num(&last["x"]).abs() <= 0.01 + 1e-9, "{}", last["x"]);
 }

@@ -13,7 +13,7 @@ use dcm_planner::{
 };
 use dcm_scenario::{PlanarPose, Scenario};
 use dcm_search::{
-    ContactSet, DyadicParams, DyadicPlan, DyadicState, DyadicTask, HandLimits, PlaneBox,
+    ContactSet, DyadicParams, DyadicPlan, DyadicState, DyadicTask, HandLimits, box_task,
     build_problem, plan_path,
 };
 use serde::Serialize;
@@ -24,16 +24,7 @@ use serde::Serialize;
 /// bound of 0.92 m (left) and 0.96 m (right); with those the outer level, under the planner's
 /// partner-matched rules, finds no path for `scenarios/box_90deg.toml`'s leading partner, so
 /// the planner's boxes are used until it does.
-pub const REACH: HandLimits = HandLimits {
-    left: PlaneBox {
-        y: [0.0, 0.40],
-        z: [0.7, 1.6],
-    },
-    right: PlaneBox {
-        y: [-0.40, 0.0],
-        z: [0.7, 1.6],
-    },
-};
+pub const REACH: HandLimits = box_task::reach_boxes(box_task::PLANNER_REACH_FLOOR);
 
 /// Where the hands first hold the object: below its centre, this far below the horizontal on
 /// either side (rad) in the world frame — the paper's box held under its bottom face 0.252 m
@@ -451,6 +442,7 @@ pub fn run_inputs(inputs: &PlanInputs) -> Result<PlanRun, PlanningError> {
         inputs.config.clone(),
         &inputs.task,
     )?;
+    stream.set_goal_position([inputs.goal.x, inputs.goal.z])?;
     let search_s = begun.elapsed().as_secs_f64();
     let mut records = Vec::new();
     let mut plans = Vec::new();

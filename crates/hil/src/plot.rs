@@ -329,7 +329,7 @@ fn legend(s: &mut String, frame: &Frame) -> fmt::Result {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dcm_model::{EndEffector, Knot, ObjectDescription, PolarContact, Pose, Shape};
+    use dcm_model::{EndEffector, Knot, PolarContact, Pose};
 
     fn hand(phase: Phase) -> EndEffector {
         EndEffector {
@@ -353,16 +353,7 @@ mod tests {
                 right: hand(Phase::Contact),
             })
             .collect();
-        let object = ObjectDescription {
-            shape: Shape::Box {
-                width: 0.63,
-                height: 0.36,
-            },
-            length: 0.96,
-            mass: 10.0,
-            friction: 0.5,
-        };
-        Plan::new(object, knots).unwrap()
+        Plan::new(dcm_search::box_task::box_description(), knots).unwrap()
     }
 
     #[test]

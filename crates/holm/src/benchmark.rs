@@ -4,9 +4,11 @@
 //! if IPOPT converged and the plan passes [`crate::verify()`].
 
 use std::f64::consts::PI;
+use std::path::Path;
 use std::time::Duration;
 
 use dcm_model::{ObjectDescription, PartnerModel, PolarContact, Pose, RigidObject, Shape};
+use dcm_nlp::compose::Composite;
 use dcm_nlp::{HessianMode, IpoptOptions, IpoptSolver};
 use serde::Serialize;
 
@@ -185,6 +187,64 @@ pub fn solver(hessian: HessianMode) -> IpoptSolver {
             .number("bound_push", 0.1)
             .number("bound_frac", 0.1),
     )
+}
+
+/// [`solver`] with IPOPT's bound relaxation off and its accepted constraint violation
+/// tightened from 1e-4 to 1e-9: for solves whose plans the independent verifier must accept
+/// to 1e-6 (the planner's segments and the whole-path baseline), which the default relaxation
+/// (1e-8 relative on the cone coefficients' bounds) misses on the 10 kg box's ~100 N forces.
+pub fn strict_solver(hessian: HessianMode) -> IpoptSolver {
+    let mut solver = solver(hessian);
+    let options = solver
+        .options()
+        .clone()
+        .number("constr_viol_tol", 1e-9)
+        .number("bound_relax_factor", 0.0);
+    *solver.options_mut() = options;
+    solver
+}
+
+/// What IPOPT's second-order derivative checker reported on a problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DerivativeCheck {
+    /// The checker ran on the second derivatives.
+    pub ran: bool,
+    /// It detected no errors.
+    pub passed: bool,
+    /// The first 20 entries it flagged (marked `*` in its log).
+    pub flagged: Vec<String>,
+}
+
+/// Runs IPOPT's second-order derivative checker on `nlp` at a generic point (the initial point
+/// perturbed by up to 0.1, every variable away from its bounds' kinks and from zero; steps of
+/// 1e-7) without iterating, logging to `log`, and reads its verdict from the log.
+pub fn check_derivatives(nlp: &mut Composite, log: &Path) -> Result<DerivativeCheck, HolmError> {
+    let path = log.to_str().ok_or_else(|| HolmError::InvalidInput {
+        what: "derivative checker log",
+        reason: format!("{} is not UTF-8", log.display()),
+    })?;
+    let options = IpoptOptions::default()
+        .max_iterations(0)
+        .string("derivative_test", "second-order")
+        .number("derivative_test_perturbation", 1e-7)
+        .number("point_perturbation_radius", 0.1)
+        .string("output_file", path)
+        .integer("file_print_level", 5);
+    IpoptSolver::new(options).solve(nlp)?;
+    let text = std::fs::read_to_string(log).map_err(|e| HolmError::InvalidInput {
+        what: "derivative checker log",
+        reason: format!("{}: {e}", log.display()),
+    })?;
+    Ok(DerivativeCheck {
+        ran: text.contains("Starting derivative checker for second derivatives."),
+        passed: text.contains("No errors detected by derivative checker."),
+        flagged: text
+            .lines()
+            .filter(|l| l.contains('*'))
+            .take(20)
+            .map(str::to_owned)
+            .collect(),
+    })
 }
 
 /// Per-run measurement.

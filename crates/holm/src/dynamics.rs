@@ -4,6 +4,7 @@
 //! Every interval lies in one phase whose duration `T_p` is a decision variable; the step is
 //! `h = T_p / n` for `n` intervals per phase.
 
+use dcm_model::{PartnerModel, RigidObject};
 use dcm_nlp::compose::LocalFunction;
 use nalgebra::SVector;
 use num_dual::DualNum;
@@ -62,6 +63,31 @@ pub struct ObjectCollocation {
 }
 
 impl ObjectCollocation {
+    /// The family for component `c` (x, z, phi) of `object` carried with `partner`: mass or
+    /// inertia, gravity on z, and the partner's eq. 27 terms with its lift on z.
+    pub fn component(
+        c: usize,
+        intervals: usize,
+        object: &RigidObject,
+        partner: &PartnerModel,
+    ) -> Self {
+        let body = object.body();
+        Self {
+            intervals,
+            inverse_inertia: if c < 2 { body.mass } else { body.inertia }.recip(),
+            gravity: if c == 1 { body.gravity } else { 0.0 },
+            stiffness: partner.stiffness[c],
+            damping: partner.damping[c],
+            goal: partner.goal.to_array()[c],
+            goal_velocity: partner.goal_velocity.to_array()[c],
+            lift: if c == 1 {
+                partner.load_share * body.weight()
+            } else {
+                0.0
+            },
+        }
+    }
+
     fn acceleration<D: DualNum<Primitive = f64> + Copy>(&self, y: D, v: D, wl: D, wr: D) -> D {
         let partner = (-y + self.goal) * self.stiffness
             + (-v + self.goal_velocity) * self.damping

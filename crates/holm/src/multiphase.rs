@@ -29,29 +29,27 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use dcm_model::{
-    Knot, ObjectDescription, Outline, PartnerModel, Phase, Plan, PolarContact, Pose, RigidObject,
-    Velocity,
+    Knot, ObjectDescription, Outline, PartnerModel, Plan, PolarContact, Pose, RigidObject, Velocity,
 };
 use dcm_nlp::compose::{
-    BlockValues, Composite, CompositeBuilder, ConstraintSet, JacobianBlock, StageConstraints,
-    StageCost, StageMap, VarSlices, VariableSet,
+    BlockValues, Composite, CompositeBuilder, ConstraintSet, JacobianBlock, VarSlices, VariableSet,
 };
-use dcm_nlp::{
-    EvalError, IpoptSolver, Solution, SolveStatus, SparseNlp, SparsityPattern, max_violation,
-};
-use nalgebra::SVector;
+use dcm_nlp::{EvalError, IpoptSolver, Solution, SolveStatus, SparseNlp, SparsityPattern};
 
 use crate::contact::ConeWrench;
-use crate::cost::{ForceRegularization, GoalDistance, Increment, SwingIncrement};
 use crate::dynamics::{ObjectCollocation, Trapezoid};
 use crate::error::HolmError;
 use crate::primitive::{Hand, HandPattern, KnotRole, Layout, Primitive};
-use crate::solve::idle_hand;
+use crate::solve::{end_effector, idle_hand, object_states, swing_seed, worst_violation};
 use crate::swing::{Clearance, ContactTransition};
-use crate::task::{Corridor, GoalTolerance, HandStart, Settings, Task};
-use crate::transcription::{ANGLE_BOUND, set_name};
+use crate::task::{GoalTolerance, HandStart, Settings, Task};
+use crate::transcription::{
+    ANGLE_BOUND, CorridorLeg, add_clearance, add_cone_wrench, add_contact_transition,
+    add_goal_cost, add_hand_costs, add_object_dynamics, add_path_costs, add_surface_workspace,
+    add_swing_kinematics, add_swing_workspace, set_name, set_object_bounds, swing_start,
+};
 use crate::verify::{Report, verify};
-use crate::workspace::{SurfaceHandPosition, SwingHandPosition};
+use crate::workspace::SurfaceHandPosition;
 
 /// One segment of the chain: a primitive and what the outer level fixes about it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -338,18 +336,6 @@ pub struct Multiphase {
     constraint_names: Vec<String>,
 }
 
-fn map<const N: usize>(
-    variables: &[&str],
-    sets: [usize; N],
-    stages: Vec<[usize; N]>,
-) -> Result<StageMap<N>, HolmError> {
-    Ok(StageMap::new(
-        variables.iter().map(|s| (*s).to_owned()).collect(),
-        sets,
-        stages,
-    )?)
-}
-
 fn span_of(hand: &HandKnots, g: usize) -> Result<usize, HolmError> {
     hand.span[g].ok_or_else(|| HolmError::InvalidInput {
         what: "segment chain",
@@ -362,30 +348,6 @@ fn swing_of(hand: &HandKnots, g: usize) -> Result<usize, HolmError> {
         what: "segment chain",
         reason: format!("knot {g} is not a swing knot"),
     })
-}
-
-/// Eq. 11 with eqs. 26/27 for component `c` of the object state.
-fn collocation(
-    c: usize,
-    n: usize,
-    object: &RigidObject,
-    partner: &PartnerModel,
-) -> ObjectCollocation {
-    let body = object.body();
-    ObjectCollocation {
-        intervals: n,
-        inverse_inertia: if c < 2 { body.mass } else { body.inertia }.recip(),
-        gravity: if c == 1 { body.gravity } else { 0.0 },
-        stiffness: partner.stiffness[c],
-        damping: partner.damping[c],
-        goal: partner.goal.to_array()[c],
-        goal_velocity: partner.goal_velocity.to_array()[c],
-        lift: if c == 1 {
-            partner.load_share * body.weight()
-        } else {
-            0.0
-        },
-    }
 }
 
 impl Multiphase {
@@ -449,62 +411,32 @@ impl Multiphase {
 
     /// Eq. 12 at the first knot, eq. 13 as a band at the last, speed bounds in between.
     fn fix_object_boundaries(&mut self) -> Result<(), HolmError> {
-        let knots = self.layout.knots();
+        let legs = self.corridor_legs();
         let task = &self.task;
         let goal = task.segments[task.segments.len() - 1].goal;
-        let bands = task.goal_tolerance.bands();
-        for (k, (set, start, end, limit)) in [
-            (
-                "pose",
-                task.start.to_array(),
-                goal.to_array(),
-                [f64::INFINITY; 3],
-            ),
-            (
-                "vel",
-                task.start_velocity.to_array(),
-                task.goal_velocity.to_array(),
-                self.settings.max_velocity,
-            ),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let mut lower: Vec<f64> = (0..3 * knots).map(|i| -limit[i % 3]).collect();
-            let mut upper: Vec<f64> = (0..3 * knots).map(|i| limit[i % 3]).collect();
-            if let (Some(corridor), "pose") = (self.settings.corridor, set) {
-                self.corridor_bounds(corridor, &mut lower, &mut upper);
-            }
-            lower[..3].copy_from_slice(&start);
-            upper[..3].copy_from_slice(&start);
-            for c in 0..3 {
-                lower[3 * knots - 3 + c] = end[c] - bands[k][c];
-                upper[3 * knots - 3 + c] = end[c] + bands[k][c];
-            }
-            self.composite
-                .variables_mut()
-                .set_bounds(set, lower, upper)?;
-        }
-        Ok(())
+        set_object_bounds(
+            &mut self.composite,
+            &self.settings,
+            self.layout.knots(),
+            [task.start.to_array(), task.start_velocity.to_array()],
+            [goal.to_array(), task.goal_velocity.to_array()],
+            &task.goal_tolerance,
+            &legs,
+        )
     }
 
-    /// Each segment's corridor (see [`Corridor`]) around the straight path from its start (the
-    /// chain's start or the previous segment's discrete target) to its own target, on every
-    /// knot of the segment; a join knot lies in both of its segments' corridors.
-    fn corridor_bounds(&self, corridor: Corridor, lower: &mut [f64], upper: &mut [f64]) {
-        let margin = [corridor.position, corridor.position, corridor.angle];
+    /// Each segment's corridor leg (see [`Corridor`](crate::task::Corridor)): its knots and the straight path from its
+    /// start (the chain's start or the previous segment's discrete target) to its own target;
+    /// a join knot lies in both of its segments' corridors.
+    fn corridor_legs(&self) -> Vec<CorridorLeg> {
         let mut from = self.task.start.to_array();
+        let mut legs = Vec::with_capacity(self.task.segments.len());
         for (s, segment) in self.task.segments.iter().enumerate() {
             let to = segment.goal.to_array();
-            for g in self.layout.segment_knots(s) {
-                for c in 0..3 {
-                    let k = 3 * g + c;
-                    lower[k] = lower[k].max(from[c].min(to[c]) - margin[c]);
-                    upper[k] = upper[k].min(from[c].max(to[c]) + margin[c]);
-                }
-            }
+            legs.push((self.layout.segment_knots(s), from, to));
             from = to;
         }
+        legs
     }
 
     /// The hands' starts and the landing contacts fixed by the outer level.
@@ -587,27 +519,12 @@ impl Multiphase {
 
     /// A hand that starts swinging rests (relative to the object) at `contact` at knot 0.
     fn fix_swing_start(&mut self, hand: Hand, contact: PolarContact<f64>) -> Result<(), HolmError> {
-        let clearance = self
-            .object
-            .outline()
-            .radial_clearance(contact.beta, contact.r);
-        if !(contact.beta.abs() < ANGLE_BOUND
-            && clearance >= self.settings.min_clearance
-            && contact.r <= self.settings.max_swing_radius)
-        {
-            return Err(HolmError::TaskMismatch {
+        let fixed = swing_start(self.object.outline(), &self.settings, hand, contact).map_err(
+            |reason| HolmError::TaskMismatch {
                 primitive: self.layout.primitives[0].name(),
-                reason: format!(
-                    "{} hand swing start ({}, {}) must lie outside the object by at least {} m \
-                     and within {} m of its centre",
-                    hand.name(),
-                    contact.beta,
-                    contact.r,
-                    self.settings.min_clearance,
-                    self.settings.max_swing_radius
-                ),
-            });
-        }
+                reason,
+            },
+        )?;
         let name = set_name("swing", hand);
         let set = self
             .composite
@@ -618,7 +535,6 @@ impl Multiphase {
                 reason: format!("no swing variables for the {} hand", hand.name()),
             })?;
         let (mut lower, mut upper) = (set.lower().to_vec(), set.upper().to_vec());
-        let fixed = [contact.beta, contact.r, 0.0, 0.0];
         lower[..4].copy_from_slice(&fixed);
         upper[..4].copy_from_slice(&fixed);
         Ok(self
@@ -692,14 +608,11 @@ impl Multiphase {
                 ));
             }
             if h.swings > 0 {
-                let mut swing = Vec::with_capacity(4 * h.swings);
-                for g in (0..knots.len()).filter(|&g| h.swing[g].is_some()) {
-                    let (a, b) = (g.saturating_sub(1), (g + 1).min(knots.len() - 1));
-                    let dt = knots[b].t - knots[a].t;
-                    let ([beta, r], [beta_a, r_a], [beta_b, r_b]) = (polar(g), polar(a), polar(b));
-                    swing.extend([beta, r, (beta_b - beta_a) / dt, (r_b - r_a) / dt]);
-                }
-                values.push((set_name("swing", hand), swing));
+                let swing_knots = (0..knots.len()).filter(|&g| h.swing[g].is_some());
+                values.push((
+                    set_name("swing", hand),
+                    swing_seed(&knots, hand, swing_knots),
+                ));
             }
         }
         for (name, mut initial) in values {
@@ -722,7 +635,7 @@ impl Multiphase {
     /// Solves the whole chain from the current initial point.
     pub fn solve(&mut self, solver: &IpoptSolver) -> Result<ChainOutcome, HolmError> {
         let solution = solver.solve(&mut self.composite)?;
-        let worst_violation = self.worst_violation(&solution);
+        let worst_violation = worst_violation(&self.composite, &self.constraint_names, &solution);
         let segments = self.segment_plans(&solution.x)?;
         Ok(ChainOutcome {
             status: solution.status,
@@ -733,28 +646,6 @@ impl Multiphase {
             worst_violation,
             solution,
         })
-    }
-
-    fn worst_violation(&self, solution: &Solution) -> Option<(String, f64)> {
-        let nlp = &self.composite;
-        let m = nlp.num_constraints();
-        let (mut lower, mut upper) = (vec![0.0; m], vec![0.0; m]);
-        nlp.constraint_bounds(&mut lower, &mut upper);
-        let mut worst: Option<(String, f64)> = None;
-        for name in &self.constraint_names {
-            let Some(rows) = nlp.constraint_rows(name) else {
-                continue;
-            };
-            let v = max_violation(
-                &solution.constraints[rows.clone()],
-                &lower[rows.clone()],
-                &upper[rows],
-            );
-            if v > 1e-6 && worst.as_ref().is_none_or(|(_, w)| v > *w) {
-                worst = Some((name.clone(), v));
-            }
-        }
-        worst
     }
 
     /// The knots of the whole chain read from a variable vector, times from 0.
@@ -778,39 +669,25 @@ impl Multiphase {
                 optional("swing"),
             ));
         }
-        let mut knots = Vec::with_capacity(self.layout.knots());
-        let mut time = 0.0;
-        for g in 0..self.layout.knots() {
-            if g > 0 {
-                time += durations[self.layout.phase_of_interval(g - 1)] / self.layout.n as f64;
-            }
-            let y = Pose::new(pose[3 * g], pose[3 * g + 1], pose[3 * g + 2]);
-            let v = Pose::new(vel[3 * g], vel[3 * g + 1], vel[3 * g + 2]);
+        let layout = &self.layout;
+        let states = object_states(pose, vel, durations, layout.n, |i| {
+            layout.phase_of_interval(i)
+        });
+        let mut knots = Vec::with_capacity(states.len());
+        for (g, (time, y, v)) in states.into_iter().enumerate() {
             let mut hands = [idle_hand(&y); 2];
             for (h, (hand_knots, wrench, beta, swing)) in per_hand.iter().enumerate() {
-                let on_surface = |beta: &[f64]| -> Result<PolarContact<f64>, HolmError> {
-                    let b = beta[span_of(hand_knots, g)?];
-                    Ok(PolarContact::new(b, outline.rho(b)))
-                };
-                let (phase, contact) = match hand_knots.roles[g] {
-                    KnotRole::Idle => continue,
-                    KnotRole::Contact => (Phase::Contact, on_surface(beta)?),
-                    KnotRole::PreContact => (Phase::PreContact, on_surface(beta)?),
-                    KnotRole::Swing => {
+                hands[h] = end_effector(
+                    hand_knots.roles[g],
+                    &y,
+                    outline,
+                    || Ok(beta[span_of(hand_knots, g)?]),
+                    || {
                         let j = swing_of(hand_knots, g)?;
-                        (
-                            Phase::Swing,
-                            PolarContact::new(swing[4 * j], swing[4 * j + 1]),
-                        )
-                    }
-                };
-                let point = contact.world_point(&y);
-                hands[h] = dcm_model::EndEffector {
-                    phase,
-                    contact,
-                    point: [point.x, point.y],
-                    force: [wrench[3 * g], wrench[3 * g + 1]],
-                };
+                        Ok([swing[4 * j], swing[4 * j + 1]])
+                    },
+                    [wrench[3 * g], wrench[3 * g + 1]],
+                )?;
             }
             knots.push(Knot {
                 t: time,
@@ -960,27 +837,13 @@ fn add_object_constraints(
     partner: &PartnerModel,
     total_time: f64,
 ) -> Result<(), HolmError> {
-    for (c, name) in ["dynamics_x", "dynamics_z", "dynamics_phi"]
-        .into_iter()
-        .enumerate()
-    {
-        let stages = (0..layout.intervals())
-            .map(|i| {
-                let (a, z) = (3 * i + c, 3 * (i + 1) + c);
-                [a, z, a, z, layout.phase_of_interval(i), a, z, a, z]
-            })
-            .collect();
-        b.add_constraint(StageConstraints::equalities(
-            name,
-            collocation(c, layout.n, object, partner),
-            map(
-                &["pose", "vel", "T", "wrench_left", "wrench_right"],
-                [0, 0, 1, 1, 2, 3, 3, 4, 4],
-                stages,
-            )?,
-        ));
-        names.push(name.to_owned());
-    }
+    add_object_dynamics(
+        b,
+        names,
+        layout.intervals(),
+        |i| layout.phase_of_interval(i),
+        |c| ObjectCollocation::component(c, layout.n, object, partner),
+    )?;
     b.add_constraint(DurationSum {
         phases: 2 * layout.primitives.len(),
         bound: total_time,
@@ -1003,16 +866,6 @@ fn add_hand_constraints(
 ) -> Result<(), HolmError> {
     let h = layout.hand(hand);
     let n = layout.n;
-    let (wrench, beta, force, swing) = (
-        set_name("wrench", hand),
-        set_name("beta", hand),
-        set_name("force", hand),
-        set_name("swing", hand),
-    );
-    let mut push_name = |name: String| {
-        names.push(name.clone());
-        name
-    };
 
     // Eqs. 16-18 and 25.
     let stages = h
@@ -1032,37 +885,25 @@ fn add_hand_constraints(
         })
         .collect::<Result<Vec<_>, HolmError>>()?;
     if !stages.is_empty() {
-        b.add_constraint(StageConstraints::equalities(
-            push_name(format!("cone_wrench_{}", hand.name())),
-            ConeWrench {
-                outline: outline.clone(),
-                mu,
-            },
-            map(
-                &["pose", &beta, &force, &wrench],
-                [0, 1, 2, 2, 3, 3, 3],
-                stages,
-            )?,
-        ));
+        let cone = ConeWrench {
+            outline: outline.clone(),
+            mu,
+        };
+        add_cone_wrench(b, names, hand, cone, stages)?;
     }
 
     // Eq. 14 on the surface, per arm.
-    let [x0, x1, z0, z1] = settings.hand_workspace(hand);
+    let hand_box = settings.hand_workspace(hand);
     let stages = h
         .on_surface()
         .into_iter()
         .map(|g| Ok([3 * g, 3 * g + 1, 3 * g + 2, span_of(h, g)?]))
         .collect::<Result<Vec<_>, HolmError>>()?;
     if !stages.is_empty() {
-        b.add_constraint(StageConstraints::new(
-            push_name(format!("workspace_contact_{}", hand.name())),
-            SurfaceHandPosition {
-                outline: outline.clone(),
-            },
-            map(&["pose", &beta], [0, 0, 0, 1], stages)?,
-            SVector::from([x0, z0]),
-            SVector::from([x1, z1]),
-        )?);
+        let surface = SurfaceHandPosition {
+            outline: outline.clone(),
+        };
+        add_surface_workspace(b, names, hand, surface, hand_box, stages)?;
     }
 
     if h.swings == 0 {
@@ -1084,11 +925,7 @@ fn add_hand_constraints(
         }
     }
     if !stages.is_empty() {
-        b.add_constraint(StageConstraints::equalities(
-            push_name(format!("swing_kinematics_{}", hand.name())),
-            Trapezoid { intervals: n },
-            map(&[&swing, "T"], [0, 0, 0, 0, 1], stages)?,
-        ));
+        add_swing_kinematics(b, names, hand, Trapezoid { intervals: n }, stages)?;
     }
 
     // Lift-off after a contact knot and landing on a pre-contact knot (eq. 22).
@@ -1133,43 +970,27 @@ fn add_hand_constraints(
         if stages.is_empty() {
             continue;
         }
-        b.add_constraint(StageConstraints::equalities(
-            push_name(format!("contact_{kind}_{}", hand.name())),
-            ContactTransition {
-                outline: outline.clone(),
-                intervals: n,
-                landing: is_landing,
-            },
-            map(&[&beta, &swing, "T"], [0, 1, 1, 1, 1, 2], stages)?,
-        ));
+        let transition = ContactTransition {
+            outline: outline.clone(),
+            intervals: n,
+            landing: is_landing,
+        };
+        let name = format!("contact_{kind}_{}", hand.name());
+        add_contact_transition(b, names, name, hand, transition, stages)?;
     }
 
     // Eq. 20.
-    b.add_constraint(StageConstraints::new(
-        push_name(format!("clearance_{}", hand.name())),
-        Clearance {
-            outline: outline.clone(),
-        },
-        map(
-            &[&swing],
-            [0, 0],
-            (0..h.swings).map(|j| [4 * j, 4 * j + 1]).collect(),
-        )?,
-        SVector::from([settings.min_clearance]),
-        SVector::from([f64::INFINITY]),
-    )?);
+    let clearance = Clearance {
+        outline: outline.clone(),
+    };
+    let stages = (0..h.swings).map(|j| [4 * j, 4 * j + 1]).collect();
+    add_clearance(b, names, hand, clearance, settings.min_clearance, stages)?;
 
     // Eq. 14 in swing.
     let stages = (0..h.roles.len())
         .filter_map(|g| h.swing[g].map(|j| [3 * g, 3 * g + 1, 3 * g + 2, 4 * j, 4 * j + 1]))
         .collect();
-    b.add_constraint(StageConstraints::new(
-        push_name(format!("workspace_swing_{}", hand.name())),
-        SwingHandPosition,
-        map(&["pose", &swing], [0, 0, 0, 1, 1], stages)?,
-        SVector::from([x0, z0]),
-        SVector::from([x1, z1]),
-    )?);
+    add_swing_workspace(b, names, hand, hand_box, stages)?;
     Ok(())
 }
 
@@ -1185,77 +1006,33 @@ fn add_costs(
     let w = settings.weights;
     for (s, segment) in task.segments.iter().enumerate() {
         let g = layout.segment_knots(s).end - 1;
-        b.add_cost(StageCost::new(
+        add_goal_cost(
+            b,
             format!("goal_distance_{s}"),
-            GoalDistance {
-                weight: w.goal,
-                angle_scale: w.angle_scale,
-                goal: segment.goal.to_array(),
-            },
-            map(&["pose"], [0, 0, 0], vec![[3 * g, 3 * g + 1, 3 * g + 2]])?,
-        ));
+            &w,
+            g,
+            segment.goal.to_array(),
+        )?;
     }
-    for (name, components, weight) in [
-        ("path_position", 0..2, w.path),
-        ("path_angle", 2..3, w.path * w.angle_scale * w.angle_scale),
-    ] {
-        let stages = (0..layout.intervals())
-            .flat_map(|i| {
-                components
-                    .clone()
-                    .map(move |c| [3 * i + c, 3 * (i + 1) + c])
-            })
-            .collect();
-        b.add_cost(StageCost::new(
-            name,
-            Increment { weight },
-            map(&["pose"], [0, 0], stages)?,
-        ));
-    }
+    add_path_costs(b, &w, layout.intervals())?;
     for hand in Hand::BOTH {
         let h = layout.hand(hand);
         if !h.active() {
             continue;
         }
-        if !h.pushing.is_empty() {
-            b.add_cost(StageCost::new(
-                format!("force_regularization_{}", hand.name()),
-                ForceRegularization { weight: w.force },
-                map(
-                    &[&set_name("force", hand)],
-                    [0, 0],
-                    (0..h.pushing.len()).map(|j| [2 * j, 2 * j + 1]).collect(),
-                )?,
-            ));
-        }
-        let stages = (0..layout.intervals())
-            .flat_map(|i| (0..3).map(move |c| [3 * i + c, 3 * (i + 1) + c]))
-            .collect();
-        b.add_cost(StageCost::new(
-            format!("force_smoothness_{}", hand.name()),
-            Increment {
-                weight: w.smoothness,
-            },
-            map(&[&set_name("wrench", hand)], [0, 0], stages)?,
-        ));
-        let pairs = h.swing_pairs();
-        if !pairs.is_empty() {
-            let stages = pairs
-                .into_iter()
-                .map(|g| {
-                    let j = swing_of(h, g)?;
-                    Ok([4 * j, 4 * j + 1, 4 * (j + 1), 4 * (j + 1) + 1])
-                })
-                .collect::<Result<Vec<_>, HolmError>>()?;
-            b.add_cost(StageCost::new(
-                format!("swing_path_{}", hand.name()),
-                SwingIncrement {
-                    weight: w.path,
-                    angle_scale: w.angle_scale,
-                },
-                map(&[&set_name("swing", hand)], [0, 0, 0, 0], stages)?,
-            ));
-        }
+        let swing_steps = h
+            .swing_pairs()
+            .into_iter()
+            .map(|g| swing_of(h, g))
+            .collect::<Result<Vec<_>, HolmError>>()?;
+        add_hand_costs(
+            b,
+            &w,
+            hand,
+            layout.intervals(),
+            h.pushing.len(),
+            swing_steps,
+        )?;
     }
     Ok(())
 }
@@ -1264,12 +1041,12 @@ fn add_costs(
 mod tests {
     use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
 
-    use dcm_model::{EndEffector, PolarContact};
-    use dcm_nlp::{HessianMode, IpoptOptions};
+    use dcm_model::{EndEffector, Phase, PolarContact};
+    use dcm_nlp::HessianMode;
 
     use super::*;
     use crate::PrimitiveKind;
-    use crate::benchmark::{benchmark_partner, objects, solver};
+    use crate::benchmark::{benchmark_partner, check_derivatives, objects, strict_solver};
     use crate::verify::Tolerances;
 
     /// The benchmark box (0.5 m x 0.3 m, 1 kg) squeezed on its two sides below the CoM. Not at
@@ -1331,18 +1108,6 @@ mod tests {
         ])
     }
 
-    /// The planner's segment options: no bound relaxation, constraint violation to 1e-9.
-    fn strict_solver() -> IpoptSolver {
-        let mut solver = solver(HessianMode::Exact);
-        let options = solver
-            .options()
-            .clone()
-            .number("constr_viol_tol", 1e-9)
-            .number("bound_relax_factor", 0.0);
-        *solver.options_mut() = options;
-        solver
-    }
-
     #[test]
     fn derivative_checker_reports_no_errors_on_two_segment_chains() {
         // Three intervals per phase: the same wiring as six, at half the checker's cost.
@@ -1353,37 +1118,17 @@ mod tests {
         for task in [two_rotations(), regrasp()] {
             let mut chain = Multiphase::new(settings, &task).unwrap();
             let dir = tempfile::tempdir().unwrap();
-            let log = dir.path().join("ipopt.log");
-            let options = IpoptOptions::default()
-                .max_iterations(0)
-                .string("derivative_test", "second-order")
-                .number("derivative_test_perturbation", 1e-7)
-                .number("point_perturbation_radius", 0.1)
-                .string("output_file", log.to_str().unwrap())
-                .integer("file_print_level", 5);
-            IpoptSolver::new(options).solve(chain.nlp_mut()).unwrap();
-            let text = std::fs::read_to_string(&log).unwrap();
+            let check = check_derivatives(chain.nlp_mut(), &dir.path().join("ipopt.log")).unwrap();
             let kinds: Vec<_> = task.segments.iter().map(|s| s.primitive.name()).collect();
-            assert!(
-                text.contains("Starting derivative checker for second derivatives."),
-                "{kinds:?}: checker did not run"
-            );
-            assert!(
-                text.contains("No errors detected by derivative checker."),
-                "{kinds:?}: {}",
-                text.lines()
-                    .filter(|l| l.contains('*'))
-                    .take(20)
-                    .collect::<Vec<_>>()
-                    .join("\n")
-            );
+            assert!(check.ran, "{kinds:?}: checker did not run");
+            assert!(check.passed, "{kinds:?}: {}", check.flagged.join("\n"));
         }
     }
 
     /// Solves `task`, requires IPOPT success and every segment through the verifier.
     fn solve_verified(task: &ChainTask) -> (Multiphase, ChainOutcome) {
         let mut chain = Multiphase::new(Settings::default(), task).unwrap();
-        let outcome = chain.solve(&strict_solver()).unwrap();
+        let outcome = chain.solve(&strict_solver(HessianMode::Exact)).unwrap();
         assert_eq!(
             outcome.status,
             SolveStatus::Success,

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use dcm_model::{EndEffector, Knot, Phase, Plan, PolarContact, Pose, RigidObject};
+use dcm_model::{EndEffector, Knot, Outline, Phase, Plan, PolarContact, Pose, RigidObject};
 use dcm_nlp::compose::Composite;
 use dcm_nlp::{IpoptSolver, Solution, SolveStatus, SparseNlp, max_violation};
 
@@ -155,22 +155,7 @@ impl HolmPrimitive {
         let mut swings = Vec::new();
         for hand in Hand::BOTH {
             let pattern = primitive.patterns()[hand.index()];
-            let polar = |i: usize| {
-                let e = if hand == Hand::Left {
-                    &knots[i].left
-                } else {
-                    &knots[i].right
-                };
-                [e.contact.beta, e.contact.r]
-            };
-            let mut values = Vec::new();
-            for i in layout.knots_with(pattern, KnotRole::Swing) {
-                let (a, b) = (i.saturating_sub(1), (i + 1).min(layout.knots() - 1));
-                let dt = knots[b].t - knots[a].t;
-                let [beta, r] = polar(i);
-                let ([beta_a, r_a], [beta_b, r_b]) = (polar(a), polar(b));
-                values.extend([beta, r, (beta_b - beta_a) / dt, (r_b - r_a) / dt]);
-            }
+            let values = swing_seed(knots, hand, layout.knots_with(pattern, KnotRole::Swing));
             if !values.is_empty() {
                 swings.push((set_name("swing", hand), values));
             }
@@ -202,7 +187,8 @@ impl HolmPrimitive {
     /// Solves from the zero initial point (the paper's Table I set-up).
     pub fn solve(&mut self, solver: &IpoptSolver) -> Result<Outcome, HolmError> {
         let solution = solver.solve(&mut self.transcription.composite)?;
-        let worst_violation = self.worst_violation(&solution);
+        let t = &self.transcription;
+        let worst_violation = worst_violation(&t.composite, &t.constraint_names, &solution);
         let plan = self.plan(&solution.x)?;
         Ok(Outcome {
             status: solution.status,
@@ -213,28 +199,6 @@ impl HolmPrimitive {
             worst_violation,
             solution,
         })
-    }
-
-    fn worst_violation(&self, solution: &Solution) -> Option<(String, f64)> {
-        let nlp = &self.transcription.composite;
-        let m = nlp.num_constraints();
-        let (mut lower, mut upper) = (vec![0.0; m], vec![0.0; m]);
-        nlp.constraint_bounds(&mut lower, &mut upper);
-        let mut worst: Option<(String, f64)> = None;
-        for name in &self.transcription.constraint_names {
-            let Some(rows) = nlp.constraint_rows(name) else {
-                continue;
-            };
-            let v = max_violation(
-                &solution.constraints[rows.clone()],
-                &lower[rows.clone()],
-                &upper[rows],
-            );
-            if v > 1e-6 && worst.as_ref().is_none_or(|(_, w)| v > *w) {
-                worst = Some((name.clone(), v));
-            }
-        }
-        worst
     }
 
     /// Reads the hybrid plan from a variable vector.
@@ -266,44 +230,26 @@ impl HolmPrimitive {
             };
             per_hand.push((pattern, wrench, beta, swing));
         }
-        let mut knots = Vec::with_capacity(t.layout.knots());
-        let mut time = 0.0;
         let mut swing_index = [0usize; 2];
-        for i in 0..t.layout.knots() {
-            if i > 0 {
-                time += durations[t.layout.phase_of_interval(i - 1)] / n as f64;
-            }
-            let y = Pose::new(pose[3 * i], pose[3 * i + 1], pose[3 * i + 2]);
-            let v = Pose::new(vel[3 * i], vel[3 * i + 1], vel[3 * i + 2]);
+        let states = object_states(pose, vel, durations, n, |i| t.layout.phase_of_interval(i));
+        let mut knots = Vec::with_capacity(states.len());
+        for (i, (time, y, v)) in states.into_iter().enumerate() {
             let mut hands = [idle_hand(&y); 2];
             for hand in Hand::BOTH {
                 let (pattern, wrench, beta, swing) = &per_hand[hand.index()];
-                let role = t.layout.role(*pattern, i);
-                let (phase, contact) = match role {
-                    KnotRole::Idle => continue,
-                    KnotRole::Contact => {
-                        (Phase::Contact, PolarContact::new(*beta, outline.rho(*beta)))
-                    }
-                    KnotRole::PreContact => (
-                        Phase::PreContact,
-                        PolarContact::new(*beta, outline.rho(*beta)),
-                    ),
-                    KnotRole::Swing => {
-                        let j = swing_index[hand.index()];
-                        swing_index[hand.index()] += 1;
-                        (
-                            Phase::Swing,
-                            PolarContact::new(swing[4 * j], swing[4 * j + 1]),
-                        )
-                    }
-                };
-                let point = contact.world_point(&y);
-                hands[hand.index()] = EndEffector {
-                    phase,
-                    contact,
-                    point: [point.x, point.y],
-                    force: [wrench[3 * i], wrench[3 * i + 1]],
-                };
+                let swing_index = &mut swing_index[hand.index()];
+                hands[hand.index()] = end_effector(
+                    t.layout.role(*pattern, i),
+                    &y,
+                    outline,
+                    || Ok(*beta),
+                    || {
+                        let j = *swing_index;
+                        *swing_index += 1;
+                        Ok([swing[4 * j], swing[4 * j + 1]])
+                    },
+                    [wrench[3 * i], wrench[3 * i + 1]],
+                )?;
             }
             knots.push(Knot {
                 t: time,
@@ -315,6 +261,111 @@ impl HolmPrimitive {
         }
         Ok(Plan::new(self.task.object.clone(), knots)?)
     }
+}
+
+/// The constraint family among `names` violated most at `solution`, and by how much, when
+/// the iterate is not feasible to 1e-6: the reason a failed solve failed.
+pub(crate) fn worst_violation(
+    nlp: &Composite,
+    names: &[String],
+    solution: &Solution,
+) -> Option<(String, f64)> {
+    let m = nlp.num_constraints();
+    let (mut lower, mut upper) = (vec![0.0; m], vec![0.0; m]);
+    nlp.constraint_bounds(&mut lower, &mut upper);
+    let mut worst: Option<(String, f64)> = None;
+    for name in names {
+        let Some(rows) = nlp.constraint_rows(name) else {
+            continue;
+        };
+        let v = max_violation(
+            &solution.constraints[rows.clone()],
+            &lower[rows.clone()],
+            &upper[rows],
+        );
+        if v > 1e-6 && worst.as_ref().is_none_or(|(_, w)| v > *w) {
+            worst = Some((name.clone(), v));
+        }
+    }
+    worst
+}
+
+/// Time, pose and velocity of every knot read from the `pose`, `vel` and `T` values, with
+/// `n` intervals per phase and `phase_of_interval` giving the phase of the interval starting
+/// at a knot; times from 0.
+pub(crate) fn object_states(
+    pose: &[f64],
+    vel: &[f64],
+    durations: &[f64],
+    n: usize,
+    phase_of_interval: impl Fn(usize) -> usize,
+) -> Vec<(f64, Pose<f64>, Pose<f64>)> {
+    let mut time = 0.0;
+    (0..pose.len() / 3)
+        .map(|i| {
+            if i > 0 {
+                time += durations[phase_of_interval(i - 1)] / n as f64;
+            }
+            let y = Pose::new(pose[3 * i], pose[3 * i + 1], pose[3 * i + 2]);
+            let v = Pose::new(vel[3 * i], vel[3 * i + 1], vel[3 * i + 2]);
+            (time, y, v)
+        })
+        .collect()
+}
+
+/// A hand with `role` at object pose `y` pushing with `force`: on the outline at the contact
+/// angle `beta()` in contact or pre-contact, at the polar point `swing()` in swing (each asked
+/// only for its roles), [`idle_hand`] when idle.
+pub(crate) fn end_effector(
+    role: KnotRole,
+    y: &Pose<f64>,
+    outline: &Outline,
+    beta: impl FnOnce() -> Result<f64, HolmError>,
+    swing: impl FnOnce() -> Result<[f64; 2], HolmError>,
+    force: [f64; 2],
+) -> Result<EndEffector, HolmError> {
+    let on_surface = |beta: f64| PolarContact::new(beta, outline.rho(beta));
+    let (phase, contact) = match role {
+        KnotRole::Idle => return Ok(idle_hand(y)),
+        KnotRole::Contact => (Phase::Contact, on_surface(beta()?)),
+        KnotRole::PreContact => (Phase::PreContact, on_surface(beta()?)),
+        KnotRole::Swing => {
+            let [beta, r] = swing()?;
+            (Phase::Swing, PolarContact::new(beta, r))
+        }
+    };
+    let point = contact.world_point(y);
+    Ok(EndEffector {
+        phase,
+        contact,
+        point: [point.x, point.y],
+        force,
+    })
+}
+
+/// The swing seed `[beta, r, betad, rd]` of `hand` at each of `swing_knots` of `knots`, its
+/// rates by central differences (one-sided at the ends).
+pub(crate) fn swing_seed(
+    knots: &[Knot],
+    hand: Hand,
+    swing_knots: impl IntoIterator<Item = usize>,
+) -> Vec<f64> {
+    let polar = |i: usize| {
+        let e = if hand == Hand::Left {
+            &knots[i].left
+        } else {
+            &knots[i].right
+        };
+        [e.contact.beta, e.contact.r]
+    };
+    let mut values = Vec::new();
+    for i in swing_knots {
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(knots.len() - 1));
+        let dt = knots[b].t - knots[a].t;
+        let ([beta, r], [beta_a, r_a], [beta_b, r_b]) = (polar(i), polar(a), polar(b));
+        values.extend([beta, r, (beta_b - beta_a) / dt, (r_b - r_a) / dt]);
+    }
+    values
 }
 
 /// An unused hand: reported as a swing with zero force at the object's centre (r = 0), so no

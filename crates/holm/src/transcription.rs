@@ -1,6 +1,8 @@
 //! Builds a primitive's NLP from the families in `dynamics`, `contact`, `swing`, `workspace`
 //! and `cost`, and applies a task's parameters to a built problem without changing its
-//! structure.
+//! structure. The wiring of each family onto the variable sets for given stage indices, the
+//! costs and the state bounds are functions of their own, which the whole-path chain
+//! (`multiphase`) calls with its global knot indices.
 //!
 //! Variable sets (knots `i = 0..=2n`): `pose` and `vel` (3 per knot), `T` (one duration per
 //! phase), per hand `wrench_<hand>` (3 per knot; fixed at zero where the hand does not push),
@@ -9,9 +11,10 @@
 //! (`beta, r, betad, rd` per swing knot).
 
 use std::f64::consts::TAU;
+use std::ops::Range;
 use std::sync::Arc;
 
-use dcm_model::{Outline, RigidObject};
+use dcm_model::{Outline, PolarContact, RigidObject};
 use dcm_nlp::compose::{
     Composite, CompositeBuilder, ConstraintHandle, CostHandle, StageConstraints, StageCost,
     StageMap, VariableSet,
@@ -24,7 +27,7 @@ use crate::dynamics::{ObjectCollocation, TotalTime, Trapezoid};
 use crate::error::HolmError;
 use crate::primitive::{Hand, HandPattern, KnotRole, Layout, Primitive};
 use crate::swing::{Clearance, ContactTransition};
-use crate::task::{HandStart, Settings, Task};
+use crate::task::{Corridor, GoalTolerance, HandStart, Settings, Task, Weights};
 use crate::workspace::{SurfaceHandPosition, SwingHandPosition};
 
 /// Bound on contact and swing angles: two turns either way, far beyond any primitive's motion,
@@ -62,7 +65,8 @@ pub struct Transcription {
     pub(crate) constraint_names: Vec<String>,
 }
 
-fn map<const N: usize>(
+/// A stage map over the named variable sets, with the crate's error.
+pub(crate) fn stage_map<const N: usize>(
     variables: &[&str],
     sets: [usize; N],
     stages: Vec<[usize; N]>,
@@ -76,6 +80,364 @@ fn map<const N: usize>(
 
 fn vector<const M: usize>(value: f64) -> SVector<f64, M> {
     SVector::from_element(value)
+}
+
+/// The variable indices of one constraint family's stages; the single primitive and the
+/// whole-path chain wire the same families over their own knot layouts.
+type Stages<const N: usize> = Vec<[usize; N]>;
+
+/// Eq. 11 with eqs. 26 and 27 over `intervals` intervals, one family per component (x, z,
+/// phi), each `[y_i, y_i+1, v_i, v_i+1, T_p, wl_i, wl_i+1, wr_i, wr_i+1]` with `p` the phase
+/// of interval `i`.
+pub(crate) fn add_object_dynamics(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    intervals: usize,
+    phase_of_interval: impl Fn(usize) -> usize,
+    family: impl Fn(usize) -> ObjectCollocation,
+) -> Result<[Constraint<ObjectCollocation, 9, 2>; 3], HolmError> {
+    let mut handles = Vec::with_capacity(3);
+    for (c, name) in ["dynamics_x", "dynamics_z", "dynamics_phi"]
+        .into_iter()
+        .enumerate()
+    {
+        let stages = (0..intervals)
+            .map(|i| {
+                let (a, z) = (3 * i + c, 3 * (i + 1) + c);
+                [a, z, a, z, phase_of_interval(i), a, z, a, z]
+            })
+            .collect();
+        let m = stage_map(
+            &["pose", "vel", "T", "wrench_left", "wrench_right"],
+            [0, 0, 1, 1, 2, 3, 3, 4, 4],
+            stages,
+        )?;
+        names.push(name.to_owned());
+        handles.push(b.add_constraint(StageConstraints::equalities(name, family(c), m)));
+    }
+    let [dx, dz, dphi] = handles[..] else {
+        unreachable!("three components")
+    };
+    Ok([dx, dz, dphi])
+}
+
+/// Eqs. 16-18 and 25 for `hand`: stages `[phi, beta, a1, a2, wx, wz, wphi]` of `pose`,
+/// `beta`, `force`, `wrench`.
+pub(crate) fn add_cone_wrench(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    hand: Hand,
+    function: ConeWrench,
+    stages: Stages<7>,
+) -> Result<Constraint<ConeWrench, 7, 3>, HolmError> {
+    let name = format!("cone_wrench_{}", hand.name());
+    let m = stage_map(
+        &[
+            "pose",
+            &set_name("beta", hand),
+            &set_name("force", hand),
+            &set_name("wrench", hand),
+        ],
+        [0, 1, 2, 2, 3, 3, 3],
+        stages,
+    )?;
+    names.push(name.clone());
+    Ok(b.add_constraint(StageConstraints::equalities(name, function, m)))
+}
+
+/// Eq. 14 on the surface for `hand` inside its box `[x0, x1, z0, z1]`: stages `[x, z, phi,
+/// beta]` of `pose` and `beta`.
+pub(crate) fn add_surface_workspace(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    hand: Hand,
+    function: SurfaceHandPosition,
+    [x0, x1, z0, z1]: [f64; 4],
+    stages: Stages<4>,
+) -> Result<Constraint<SurfaceHandPosition, 4, 2>, HolmError> {
+    let name = format!("workspace_contact_{}", hand.name());
+    let m = stage_map(&["pose", &set_name("beta", hand)], [0, 0, 0, 1], stages)?;
+    names.push(name.clone());
+    Ok(b.add_constraint(StageConstraints::new(
+        name,
+        function,
+        m,
+        SVector::from([x0, z0]),
+        SVector::from([x1, z1]),
+    )?))
+}
+
+/// Eq. 19 for `hand`: stages `[q_j, q_j+1, qd_j, qd_j+1, T_p]` of `swing` and `T`.
+pub(crate) fn add_swing_kinematics(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    hand: Hand,
+    function: Trapezoid,
+    stages: Stages<5>,
+) -> Result<(), HolmError> {
+    let name = format!("swing_kinematics_{}", hand.name());
+    let m = stage_map(&[&set_name("swing", hand), "T"], [0, 0, 0, 0, 1], stages)?;
+    names.push(name.clone());
+    b.add_constraint(StageConstraints::equalities(name, function, m));
+    Ok(())
+}
+
+/// Lift-off from or landing on the contact location (eq. 22) as the family `name`: stages
+/// `[beta, beta_s, r, betad, rd, T_p]` of `beta`, `swing` and `T`.
+pub(crate) fn add_contact_transition(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    name: String,
+    hand: Hand,
+    function: ContactTransition,
+    stages: Stages<6>,
+) -> Result<Constraint<ContactTransition, 6, 2>, HolmError> {
+    let m = stage_map(
+        &[&set_name("beta", hand), &set_name("swing", hand), "T"],
+        [0, 1, 1, 1, 1, 2],
+        stages,
+    )?;
+    names.push(name.clone());
+    Ok(b.add_constraint(StageConstraints::equalities(name, function, m)))
+}
+
+/// Eq. 20 for `hand` at least `min_clearance` outside the outline: stages `[beta, r]` of
+/// `swing`.
+pub(crate) fn add_clearance(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    hand: Hand,
+    function: Clearance,
+    min_clearance: f64,
+    stages: Stages<2>,
+) -> Result<Constraint<Clearance, 2, 1>, HolmError> {
+    let name = format!("clearance_{}", hand.name());
+    let m = stage_map(&[&set_name("swing", hand)], [0, 0], stages)?;
+    names.push(name.clone());
+    Ok(b.add_constraint(StageConstraints::new(
+        name,
+        function,
+        m,
+        vector(min_clearance),
+        vector(f64::INFINITY),
+    )?))
+}
+
+/// Eq. 14 in swing for `hand` inside its box `[x0, x1, z0, z1]`: stages `[x, z, phi, beta,
+/// r]` of `pose` and `swing`.
+pub(crate) fn add_swing_workspace(
+    b: &mut CompositeBuilder,
+    names: &mut Vec<String>,
+    hand: Hand,
+    [x0, x1, z0, z1]: [f64; 4],
+    stages: Stages<5>,
+) -> Result<(), HolmError> {
+    let name = format!("workspace_swing_{}", hand.name());
+    let m = stage_map(&["pose", &set_name("swing", hand)], [0, 0, 0, 1, 1], stages)?;
+    names.push(name.clone());
+    b.add_constraint(StageConstraints::new(
+        name,
+        SwingHandPosition,
+        m,
+        SVector::from([x0, z0]),
+        SVector::from([x1, z1]),
+    )?);
+    Ok(())
+}
+
+/// The goal term `name` pulling knot `g`'s pose toward `goal`.
+pub(crate) fn add_goal_cost(
+    b: &mut CompositeBuilder,
+    name: String,
+    weights: &Weights,
+    g: usize,
+    goal: [f64; 3],
+) -> Result<CostHandle<StageCost<GoalDistance, 3>>, HolmError> {
+    Ok(b.add_cost(StageCost::new(
+        name,
+        GoalDistance {
+            weight: weights.goal,
+            angle_scale: weights.angle_scale,
+            goal,
+        },
+        stage_map(&["pose"], [0, 0, 0], vec![[3 * g, 3 * g + 1, 3 * g + 2]])?,
+    )))
+}
+
+/// The object's path increments over `intervals` intervals (position and angle, the angle
+/// scaled as in the goal term).
+pub(crate) fn add_path_costs(
+    b: &mut CompositeBuilder,
+    weights: &Weights,
+    intervals: usize,
+) -> Result<(), HolmError> {
+    let w = weights;
+    for (name, components, weight) in [
+        ("path_position", 0..2, w.path),
+        ("path_angle", 2..3, w.path * w.angle_scale * w.angle_scale),
+    ] {
+        let stages = (0..intervals)
+            .flat_map(|i| {
+                components
+                    .clone()
+                    .map(move |c| [3 * i + c, 3 * (i + 1) + c])
+            })
+            .collect();
+        b.add_cost(StageCost::new(
+            name,
+            Increment { weight },
+            stage_map(&["pose"], [0, 0], stages)?,
+        ));
+    }
+    Ok(())
+}
+
+/// One active hand's costs: force regularization over its `pushing` knots (when it has any),
+/// force smoothness over `intervals` intervals and swing path increments from each swing
+/// knot `j` in `swing_steps` to `j + 1`.
+pub(crate) fn add_hand_costs(
+    b: &mut CompositeBuilder,
+    weights: &Weights,
+    hand: Hand,
+    intervals: usize,
+    pushing: usize,
+    swing_steps: Vec<usize>,
+) -> Result<(), HolmError> {
+    let w = weights;
+    if pushing > 0 {
+        b.add_cost(StageCost::new(
+            format!("force_regularization_{}", hand.name()),
+            ForceRegularization { weight: w.force },
+            stage_map(
+                &[&set_name("force", hand)],
+                [0, 0],
+                (0..pushing).map(|j| [2 * j, 2 * j + 1]).collect(),
+            )?,
+        ));
+    }
+    let stages = (0..intervals)
+        .flat_map(|i| (0..3).map(move |c| [3 * i + c, 3 * (i + 1) + c]))
+        .collect();
+    b.add_cost(StageCost::new(
+        format!("force_smoothness_{}", hand.name()),
+        Increment {
+            weight: w.smoothness,
+        },
+        stage_map(&[&set_name("wrench", hand)], [0, 0], stages)?,
+    ));
+    if !swing_steps.is_empty() {
+        b.add_cost(StageCost::new(
+            format!("swing_path_{}", hand.name()),
+            SwingIncrement {
+                weight: w.path,
+                angle_scale: w.angle_scale,
+            },
+            stage_map(
+                &[&set_name("swing", hand)],
+                [0, 0, 0, 0],
+                swing_steps
+                    .into_iter()
+                    .map(|j| [4 * j, 4 * j + 1, 4 * (j + 1), 4 * (j + 1) + 1])
+                    .collect(),
+            )?,
+        ));
+    }
+    Ok(())
+}
+
+/// The knots of one corridor leg and the start and target poses of its straight path.
+pub(crate) type CorridorLeg = (Range<usize>, [f64; 3], [f64; 3]);
+
+/// Bounds of the `pose` or `vel` set over `knots` knots: within `limit` per component, fixed
+/// at `start` on the first knot (eq. 12) and in `band` around `end` on the last (eq. 13); with
+/// a corridor, every knot of each leg `(knots, from, to)` also lies in the box around the
+/// straight path from `from` to `to`, widened by the corridor's margins.
+fn state_bounds(
+    knots: usize,
+    limit: [f64; 3],
+    [start, end, band]: [[f64; 3]; 3],
+    corridor: Option<(Corridor, &[CorridorLeg])>,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut lower: Vec<f64> = (0..3 * knots).map(|k| -limit[k % 3]).collect();
+    let mut upper: Vec<f64> = (0..3 * knots).map(|k| limit[k % 3]).collect();
+    if let Some((corridor, legs)) = corridor {
+        let margin = [corridor.position, corridor.position, corridor.angle];
+        for (range, from, to) in legs {
+            for g in range.clone() {
+                for c in 0..3 {
+                    let k = 3 * g + c;
+                    lower[k] = lower[k].max(from[c].min(to[c]) - margin[c]);
+                    upper[k] = upper[k].min(from[c].max(to[c]) + margin[c]);
+                }
+            }
+        }
+    }
+    lower[..3].copy_from_slice(&start);
+    upper[..3].copy_from_slice(&start);
+    for c in 0..3 {
+        lower[3 * knots - 3 + c] = end[c] - band[c];
+        upper[3 * knots - 3 + c] = end[c] + band[c];
+    }
+    (lower, upper)
+}
+
+/// Sets the bounds of `pose` and `vel` over `knots` knots: the first knot fixed at `start`
+/// (pose, velocity; eq. 12), the last in the `tolerance` band around `end` (eq. 13), the
+/// velocities within the settings' limits, and with the settings' corridor every pose knot of
+/// each leg inside its box.
+pub(crate) fn set_object_bounds(
+    composite: &mut Composite,
+    settings: &Settings,
+    knots: usize,
+    start: [[f64; 3]; 2],
+    end: [[f64; 3]; 2],
+    tolerance: &GoalTolerance,
+    legs: &[CorridorLeg],
+) -> Result<(), HolmError> {
+    let bands = tolerance.bands();
+    for (k, set) in ["pose", "vel"].into_iter().enumerate() {
+        let (limit, corridor) = if set == "vel" {
+            (settings.max_velocity, None)
+        } else {
+            ([f64::INFINITY; 3], settings.corridor)
+        };
+        let (lower, upper) = state_bounds(
+            knots,
+            limit,
+            [start[k], end[k], bands[k]],
+            corridor.map(|c| (c, legs)),
+        );
+        composite.variables_mut().set_bounds(set, lower, upper)?;
+    }
+    Ok(())
+}
+
+/// The fixed first swing knot `[beta, r, betad, rd]` of a hand that starts swinging at
+/// `contact` (at rest relative to the object), or why that start is not allowed: it must lie
+/// outside the outline by the minimum clearance and within the swing radius.
+pub(crate) fn swing_start(
+    outline: &Outline,
+    settings: &Settings,
+    hand: Hand,
+    contact: PolarContact<f64>,
+) -> Result<[f64; 4], String> {
+    let clearance = outline.radial_clearance(contact.beta, contact.r);
+    if contact.beta.abs() < ANGLE_BOUND
+        && clearance >= settings.min_clearance
+        && contact.r <= settings.max_swing_radius
+    {
+        Ok([contact.beta, contact.r, 0.0, 0.0])
+    } else {
+        Err(format!(
+            "{} hand swing start ({}, {}) must lie outside the object by at least {} m and \
+             within {} m of its centre",
+            hand.name(),
+            contact.beta,
+            contact.r,
+            settings.min_clearance,
+            settings.max_swing_radius
+        ))
+    }
 }
 
 impl Transcription {
@@ -163,48 +525,22 @@ impl Transcription {
             }
         }
 
-        // Eq. 11 with eqs. 26 and 27, per component: velocity and position rows.
-        let trapezoid = Trapezoid { intervals: n };
-        let dynamics = [0, 1, 2].map(|c| {
-            let stages = (0..layout.intervals())
-                .map(|i| {
-                    let (a, z) = (3 * i + c, 3 * (i + 1) + c);
-                    [a, z, a, z, layout.phase_of_interval(i), a, z, a, z]
-                })
-                .collect();
-            let name = ["dynamics_x", "dynamics_z", "dynamics_phi"][c];
-            names.push(name.to_owned());
-            map(
-                &["pose", "vel", "T", "wrench_left", "wrench_right"],
-                [0, 0, 1, 1, 2, 3, 3, 4, 4],
-                stages,
-            )
-            .map(|m| {
-                b.add_constraint(StageConstraints::equalities(
-                    name,
-                    ObjectCollocation {
-                        intervals: n,
-                        inverse_inertia: 1.0,
-                        gravity: 0.0,
-                        stiffness: 0.0,
-                        damping: 0.0,
-                        goal: 0.0,
-                        goal_velocity: 0.0,
-                        lift: 0.0,
-                    },
-                    m,
-                ))
-            })
-        });
-        let [dx, dz, dphi] = dynamics;
-        let velocity = [dx?, dz?, dphi?];
+        // Eq. 11 with eqs. 26 and 27, per component: velocity and position rows; the
+        // coefficients come with the task.
+        let velocity = add_object_dynamics(
+            &mut b,
+            &mut names,
+            layout.intervals(),
+            |i| layout.phase_of_interval(i),
+            |c| ObjectCollocation::component(c, n, &object, &task.partner),
+        )?;
 
         // Eq. 15.
         names.push("total_time".to_owned());
         let total_time = b.add_constraint(StageConstraints::new(
             "total_time",
             TotalTime { bound: 1.0 },
-            map(&["T"], [0, 0], vec![[0, 1]])?,
+            stage_map(&["T"], [0, 0], vec![[0, 1]])?,
             vector(f64::NEG_INFINITY),
             vector(0.0),
         )?);
@@ -216,12 +552,6 @@ impl Transcription {
                 continue;
             }
             let handles = &mut hands[hand.index()];
-            let (wrench, beta, force, swing) = (
-                set_name("wrench", hand),
-                set_name("beta", hand),
-                set_name("force", hand),
-                set_name("swing", hand),
-            );
             let pushing = layout.knots_with(pattern, KnotRole::Contact);
             let swings = layout.knots_with(pattern, KnotRole::Swing);
             let on_surface: Vec<usize> = (0..knots)
@@ -234,49 +564,34 @@ impl Transcription {
                 .collect();
 
             // Eqs. 16-18 and 25.
-            let name = format!("cone_wrench_{}", hand.name());
             let stages = pushing
                 .iter()
                 .enumerate()
                 .map(|(j, &i)| [3 * i + 2, 0, 2 * j, 2 * j + 1, 3 * i, 3 * i + 1, 3 * i + 2])
                 .collect();
-            handles.wrench = Some(b.add_constraint(StageConstraints::equalities(
-                name.clone(),
-                ConeWrench {
-                    outline: outline.clone(),
-                    mu: task.object.friction,
-                },
-                map(
-                    &["pose", &beta, &force, &wrench],
-                    [0, 1, 2, 2, 3, 3, 3],
-                    stages,
-                )?,
-            )));
-            names.push(name);
+            let cone = ConeWrench {
+                outline: outline.clone(),
+                mu: task.object.friction,
+            };
+            handles.wrench = Some(add_cone_wrench(&mut b, &mut names, hand, cone, stages)?);
 
             // Eq. 14 on the surface, per arm.
-            let [x0, x1, z0, z1] = settings.hand_workspace(hand);
-            let name = format!("workspace_contact_{}", hand.name());
+            let hand_box = settings.hand_workspace(hand);
             let stages = on_surface
                 .iter()
                 .map(|&i| [3 * i, 3 * i + 1, 3 * i + 2, 0])
                 .collect();
-            handles.surface_workspace = Some(b.add_constraint(StageConstraints::new(
-                name.clone(),
-                SurfaceHandPosition {
-                    outline: outline.clone(),
-                },
-                map(&["pose", &beta], [0, 0, 0, 1], stages)?,
-                SVector::from([x0, z0]),
-                SVector::from([x1, z1]),
-            )?));
-            names.push(name);
+            let surface = SurfaceHandPosition {
+                outline: outline.clone(),
+            };
+            handles.surface_workspace = Some(add_surface_workspace(
+                &mut b, &mut names, hand, surface, hand_box, stages,
+            )?);
 
             if swings.is_empty() {
                 continue;
             }
             // Eq. 19 between consecutive swing knots.
-            let name = format!("swing_kinematics_{}", hand.name());
             let stages = swings
                 .windows(2)
                 .enumerate()
@@ -293,12 +608,7 @@ impl Transcription {
                     })
                 })
                 .collect();
-            b.add_constraint(StageConstraints::equalities(
-                name.clone(),
-                trapezoid,
-                map(&[&swing, "T"], [0, 0, 0, 0, 1], stages)?,
-            ));
-            names.push(name);
+            add_swing_kinematics(&mut b, &mut names, hand, Trapezoid { intervals: n }, stages)?;
 
             // Lift-off from / landing on the contact location.
             let landing = pattern == HandPattern::SwingContact;
@@ -307,51 +617,41 @@ impl Transcription {
             } else {
                 (0, 1)
             };
-            let name = format!("contact_transition_{}", hand.name());
-            handles.transition = Some(b.add_constraint(StageConstraints::equalities(
-                name.clone(),
-                ContactTransition {
-                    outline: outline.clone(),
-                    intervals: n,
-                    landing,
-                },
-                map(
-                    &[&beta, &swing, "T"],
-                    [0, 1, 1, 1, 1, 2],
-                    vec![[0, 4 * j, 4 * j + 1, 4 * j + 2, 4 * j + 3, p]],
-                )?,
-            )));
-            names.push(name);
+            let transition = ContactTransition {
+                outline: outline.clone(),
+                intervals: n,
+                landing,
+            };
+            handles.transition = Some(add_contact_transition(
+                &mut b,
+                &mut names,
+                format!("contact_transition_{}", hand.name()),
+                hand,
+                transition,
+                vec![[0, 4 * j, 4 * j + 1, 4 * j + 2, 4 * j + 3, p]],
+            )?);
 
             // Eq. 20.
-            let name = format!("clearance_{}", hand.name());
             let stages = (0..swings.len()).map(|j| [4 * j, 4 * j + 1]).collect();
-            handles.clearance = Some(b.add_constraint(StageConstraints::new(
-                name.clone(),
-                Clearance {
-                    outline: outline.clone(),
-                },
-                map(&[&swing], [0, 0], stages)?,
-                vector(settings.min_clearance),
-                vector(f64::INFINITY),
-            )?));
-            names.push(name);
+            let clearance = Clearance {
+                outline: outline.clone(),
+            };
+            handles.clearance = Some(add_clearance(
+                &mut b,
+                &mut names,
+                hand,
+                clearance,
+                settings.min_clearance,
+                stages,
+            )?);
 
             // Eq. 14 in swing.
-            let name = format!("workspace_swing_{}", hand.name());
             let stages = swings
                 .iter()
                 .enumerate()
                 .map(|(j, &i)| [3 * i, 3 * i + 1, 3 * i + 2, 4 * j, 4 * j + 1])
                 .collect();
-            b.add_constraint(StageConstraints::new(
-                name.clone(),
-                SwingHandPosition,
-                map(&["pose", &swing], [0, 0, 0, 1, 1], stages)?,
-                SVector::from([x0, z0]),
-                SVector::from([x1, z1]),
-            )?);
-            names.push(name);
+            add_swing_workspace(&mut b, &mut names, hand, hand_box, stages)?;
         }
 
         let goal_cost = Self::add_costs(&mut b, &settings, &layout, &patterns)?;
@@ -379,81 +679,22 @@ impl Transcription {
     ) -> Result<CostHandle<StageCost<GoalDistance, 3>>, HolmError> {
         let w = settings.weights;
         let knots = layout.knots();
-        let goal = b.add_cost(StageCost::new(
-            "goal_distance",
-            GoalDistance {
-                weight: w.goal,
-                angle_scale: w.angle_scale,
-                goal: [0.0; 3],
-            },
-            map(
-                &["pose"],
-                [0, 0, 0],
-                vec![[3 * (knots - 1), 3 * knots - 2, 3 * knots - 1]],
-            )?,
-        ));
-        for (name, components, weight) in [
-            ("path_position", 0..2, w.path),
-            ("path_angle", 2..3, w.path * w.angle_scale * w.angle_scale),
-        ] {
-            let stages = (0..layout.intervals())
-                .flat_map(|i| {
-                    components
-                        .clone()
-                        .map(move |c| [3 * i + c, 3 * (i + 1) + c])
-                })
-                .collect();
-            b.add_cost(StageCost::new(
-                name,
-                Increment { weight },
-                map(&["pose"], [0, 0], stages)?,
-            ));
-        }
+        let goal = add_goal_cost(b, "goal_distance".to_owned(), &w, knots - 1, [0.0; 3])?;
+        add_path_costs(b, &w, layout.intervals())?;
         for hand in Hand::BOTH {
             let pattern = patterns[hand.index()];
             if pattern == HandPattern::Idle {
                 continue;
             }
-            let pushing = layout.knots_with(pattern, KnotRole::Contact).len();
-            let force = set_name("force", hand);
-            b.add_cost(StageCost::new(
-                format!("force_regularization_{}", hand.name()),
-                ForceRegularization { weight: w.force },
-                map(
-                    &[&force],
-                    [0, 0],
-                    (0..pushing).map(|j| [2 * j, 2 * j + 1]).collect(),
-                )?,
-            ));
-            let wrench = set_name("wrench", hand);
-            let stages = (0..layout.intervals())
-                .flat_map(|i| (0..3).map(move |c| [3 * i + c, 3 * (i + 1) + c]))
-                .collect();
-            b.add_cost(StageCost::new(
-                format!("force_smoothness_{}", hand.name()),
-                Increment {
-                    weight: w.smoothness,
-                },
-                map(&[&wrench], [0, 0], stages)?,
-            ));
             let swings = layout.knots_with(pattern, KnotRole::Swing).len();
-            if swings > 1 {
-                let swing = set_name("swing", hand);
-                b.add_cost(StageCost::new(
-                    format!("swing_path_{}", hand.name()),
-                    SwingIncrement {
-                        weight: w.path,
-                        angle_scale: w.angle_scale,
-                    },
-                    map(
-                        &[&swing],
-                        [0, 0, 0, 0],
-                        (0..swings - 1)
-                            .map(|j| [4 * j, 4 * j + 1, 4 * (j + 1), 4 * (j + 1) + 1])
-                            .collect(),
-                    )?,
-                ));
-            }
+            add_hand_costs(
+                b,
+                &w,
+                hand,
+                layout.intervals(),
+                layout.knots_with(pattern, KnotRole::Contact).len(),
+                (0..swings.saturating_sub(1)).collect(),
+            )?;
         }
         Ok(goal)
     }
@@ -464,23 +705,11 @@ impl Transcription {
         task.validate()?;
         let object = RigidObject::new(task.object.clone())?;
         let outline: Arc<Outline> = Arc::new(object.outline().clone());
-        let body = *object.body();
-        let partner = task.partner;
         let knots = self.layout.knots();
 
         for (c, handle) in self.velocity.iter().enumerate() {
-            let f = self.composite.constraint_mut(*handle)?.function_mut();
-            f.inverse_inertia = if c < 2 { body.mass } else { body.inertia }.recip();
-            f.gravity = if c == 1 { body.gravity } else { 0.0 };
-            f.stiffness = partner.stiffness[c];
-            f.damping = partner.damping[c];
-            f.goal = partner.goal.to_array()[c];
-            f.goal_velocity = partner.goal_velocity.to_array()[c];
-            f.lift = if c == 1 {
-                partner.load_share * body.weight()
-            } else {
-                0.0
-            };
+            *self.composite.constraint_mut(*handle)?.function_mut() =
+                ObjectCollocation::component(c, self.layout.n, &object, &task.partner);
         }
         self.composite
             .constraint_mut(self.total_time)?
@@ -489,44 +718,15 @@ impl Transcription {
         self.composite.cost_mut(self.goal_cost)?.function_mut().goal = task.goal.to_array();
 
         // Eq. 12 as fixed variables at the first knot, eq. 13 as a band at the last.
-        let bands = task.goal_tolerance.bands();
-        for (k, (set, start, goal)) in [
-            ("pose", task.start.to_array(), task.goal.to_array()),
-            (
-                "vel",
-                task.start_velocity.to_array(),
-                task.goal_velocity.to_array(),
-            ),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let limit = if set == "vel" {
-                self.settings.max_velocity
-            } else {
-                [f64::INFINITY; 3]
-            };
-            let mut lower: Vec<f64> = (0..3 * knots).map(|k| -limit[k % 3]).collect();
-            let mut upper: Vec<f64> = (0..3 * knots).map(|k| limit[k % 3]).collect();
-            lower[..3].copy_from_slice(&start);
-            upper[..3].copy_from_slice(&start);
-            if let (Some(corridor), "pose") = (self.settings.corridor, set) {
-                let margin = [corridor.position, corridor.position, corridor.angle];
-                for i in 1..knots - 1 {
-                    for c in 0..3 {
-                        lower[3 * i + c] = start[c].min(goal[c]) - margin[c];
-                        upper[3 * i + c] = start[c].max(goal[c]) + margin[c];
-                    }
-                }
-            }
-            for c in 0..3 {
-                lower[3 * knots - 3 + c] = goal[c] - bands[k][c];
-                upper[3 * knots - 3 + c] = goal[c] + bands[k][c];
-            }
-            self.composite
-                .variables_mut()
-                .set_bounds(set, lower, upper)?;
-        }
+        set_object_bounds(
+            &mut self.composite,
+            &self.settings,
+            knots,
+            [task.start.to_array(), task.start_velocity.to_array()],
+            [task.goal.to_array(), task.goal_velocity.to_array()],
+            &task.goal_tolerance,
+            &[(0..knots, task.start.to_array(), task.goal.to_array())],
+        )?;
 
         let patterns = self.primitive.patterns();
         for hand in Hand::BOTH {
@@ -562,28 +762,14 @@ impl Transcription {
                     )?;
                 }
                 (HandPattern::SwingContact, HandStart::Swing { contact }) => {
-                    let clearance = outline.radial_clearance(contact.beta, contact.r);
-                    if !(contact.beta.abs() < ANGLE_BOUND
-                        && clearance >= self.settings.min_clearance
-                        && contact.r <= self.settings.max_swing_radius)
-                    {
-                        return Err(mismatch(format!(
-                            "{} hand swing start ({}, {}) must lie outside the object by at least \
-                             {} m and within {} m of its centre",
-                            hand.name(),
-                            contact.beta,
-                            contact.r,
-                            self.settings.min_clearance,
-                            self.settings.max_swing_radius
-                        )));
-                    }
+                    let fixed =
+                        swing_start(&outline, &self.settings, hand, contact).map_err(mismatch)?;
                     let name = set_name("swing", hand);
                     let swings = self.layout.knots_with(pattern, KnotRole::Swing).len();
                     let set = self.composite.variables().set(&name).ok_or_else(|| {
                         mismatch(format!("no swing variables for the {} hand", hand.name()))
                     })?;
                     let (mut lower, mut upper) = (set.lower().to_vec(), set.upper().to_vec());
-                    let fixed = [contact.beta, contact.r, 0.0, 0.0];
                     lower[..4].copy_from_slice(&fixed);
                     upper[..4].copy_from_slice(&fixed);
                     debug_assert_eq!(lower.len(), 4 * swings);

@@ -1,7 +1,7 @@
 //! HOLM primitives end to end: IPOPT's derivative checker, nominal solves through the
 //! independent verifier, partner awareness, infeasible tasks and parameter changes.
 
-use dcm_holm::benchmark::{benchmark_partner, hand_starts, objects};
+use dcm_holm::benchmark::{benchmark_partner, check_derivatives, hand_starts, objects};
 use dcm_holm::{
     GoalTolerance, Hand, HandPattern, HolmPrimitive, Primitive, PrimitiveKind, Settings, Task,
     Tolerances, verify,
@@ -42,30 +42,9 @@ fn derivative_checker_reports_no_errors_on_every_primitive() {
         let task = nominal_task(&primitive, 1, Pose::new(0.3, 0.1, 0.4));
         let mut holm = HolmPrimitive::new(primitive, Settings::default(), &task).unwrap();
         let dir = tempfile::tempdir().unwrap();
-        let log = dir.path().join("ipopt.log");
-        // A generic point: every variable away from its bounds' kinks and from zero.
-        let options = IpoptOptions::default()
-            .max_iterations(0)
-            .string("derivative_test", "second-order")
-            .number("derivative_test_perturbation", 1e-7)
-            .number("point_perturbation_radius", 0.1)
-            .string("output_file", log.to_str().unwrap())
-            .integer("file_print_level", 5);
-        IpoptSolver::new(options).solve(holm.nlp_mut()).unwrap();
-        let text = std::fs::read_to_string(&log).unwrap();
-        assert!(
-            text.contains("Starting derivative checker for second derivatives."),
-            "{primitive:?}: checker did not run"
-        );
-        assert!(
-            text.contains("No errors detected by derivative checker."),
-            "{primitive:?}: {}",
-            text.lines()
-                .filter(|l| l.contains('*'))
-                .take(20)
-                .collect::<Vec<_>>()
-                .join("\n")
-        );
+        let check = check_derivatives(holm.nlp_mut(), &dir.path().join("ipopt.log")).unwrap();
+        assert!(check.ran, "{primitive:?}: checker did not run");
+        assert!(check.passed, "{primitive:?}: {}", check.flagged.join("\n"));
     }
 }
 

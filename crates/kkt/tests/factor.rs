@@ -247,7 +247,7 @@ fn the_pardiso_interface_factorizes_reports_inertia_and_solves_in_place() {
     let mut pt = [std::ptr::null_mut(); 64];
     let mut iparm = [0i32; 64];
     let mut dparm = [0.0; 64];
-    let (mtype, solver, one) = (-2, 0, 1);
+    let (mtype, solver) = (-2, 0);
     let mut error = 99;
     let n_i = n as i32;
     let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
@@ -264,25 +264,19 @@ fn the_pardiso_interface_factorizes_reports_inertia_and_solves_in_place() {
         );
         assert_eq!(error, 0);
         iparm[5] = 1;
+        let csr = Csr {
+            a: &a,
+            ia: &ia,
+            ja: &ja,
+        };
         for phase in [11, 22, 33] {
-            pardiso(
-                pt.as_mut_ptr(),
-                &one,
-                &one,
-                &mtype,
-                &phase,
-                &n_i,
-                a.as_ptr(),
-                ia.as_ptr(),
-                ja.as_ptr(),
-                std::ptr::null(),
-                &one,
-                iparm.as_mut_ptr(),
-                &0,
-                rhs.as_mut_ptr(),
-                x.as_mut_ptr(),
-                &mut error,
-                dparm.as_mut_ptr(),
+            let error = call(
+                &mut pt,
+                &mut iparm,
+                phase,
+                n_i,
+                Some(csr),
+                Some((&mut rhs, &mut x)),
             );
             assert_eq!(error, 0, "phase {phase}");
         }
@@ -291,49 +285,75 @@ fn the_pardiso_interface_factorizes_reports_inertia_and_solves_in_place() {
         assert_eq!(iparm[22] as usize, expected.negative);
         assert!(relative_residual(&dense, &rhs, &b) < 1e-12);
         assert!(!pt[0].is_null());
-        let release = -1;
-        pardiso(
-            pt.as_mut_ptr(),
-            &one,
-            &one,
-            &mtype,
-            &release,
-            &n_i,
-            std::ptr::null(),
-            std::ptr::null(),
-            std::ptr::null(),
-            std::ptr::null(),
-            &one,
-            iparm.as_mut_ptr(),
-            &0,
-            std::ptr::null_mut(),
-            std::ptr::null_mut(),
-            &mut error,
-            dparm.as_mut_ptr(),
-        );
-        assert_eq!(error, 0);
+        assert_eq!(call(&mut pt, &mut iparm, -1, n_i, None, None), 0);
         assert!(pt[0].is_null());
         // A solve without an instance is an input error, not a crash.
-        let solve = 33;
-        pardiso(
-            pt.as_mut_ptr(),
-            &one,
-            &one,
-            &mtype,
-            &solve,
-            &n_i,
-            a.as_ptr(),
-            ia.as_ptr(),
-            ja.as_ptr(),
-            std::ptr::null(),
-            &one,
-            iparm.as_mut_ptr(),
-            &0,
-            rhs.as_mut_ptr(),
-            x.as_mut_ptr(),
-            &mut error,
-            dparm.as_mut_ptr(),
+        let error = call(
+            &mut pt,
+            &mut iparm,
+            33,
+            n_i,
+            Some(csr),
+            Some((&mut rhs, &mut x)),
         );
         assert_eq!(error, -1);
     }
+}
+
+/// A one-based upper-triangle CSR matrix as `pardiso` reads it.
+#[derive(Clone, Copy)]
+struct Csr<'a> {
+    a: &'a [f64],
+    ia: &'a [i32],
+    ja: &'a [i32],
+}
+
+/// One `pardiso` call of `phase` as IPOPT issues it (symmetric indefinite, one factor, one
+/// right-hand side solved in place, no messages), null where the phase reads no matrix or
+/// vectors; the error code it reports.
+///
+/// # Safety
+/// `pt` must hold a handle from `pardisoinit` or an earlier call; `csr` and the vectors must
+/// have `n` rows.
+unsafe fn call(
+    pt: &mut [*mut std::ffi::c_void; 64],
+    iparm: &mut [i32; 64],
+    phase: i32,
+    n: i32,
+    csr: Option<Csr<'_>>,
+    vectors: Option<(&mut [f64], &mut [f64])>,
+) -> i32 {
+    let (mtype, one) = (-2, 1);
+    let mut dparm = [0.0; 64];
+    let mut error = 99;
+    let (a, ia, ja) = csr.map_or(
+        (std::ptr::null(), std::ptr::null(), std::ptr::null()),
+        |m| (m.a.as_ptr(), m.ia.as_ptr(), m.ja.as_ptr()),
+    );
+    let (b, x) = vectors.map_or((std::ptr::null_mut(), std::ptr::null_mut()), |(b, x)| {
+        (b.as_mut_ptr(), x.as_mut_ptr())
+    });
+    // SAFETY: the caller's contract; every pointer is null or valid for the phase.
+    unsafe {
+        pardiso(
+            pt.as_mut_ptr(),
+            &one,
+            &one,
+            &mtype,
+            &phase,
+            &n,
+            a,
+            ia,
+            ja,
+            std::ptr::null(),
+            &one,
+            iparm.as_mut_ptr(),
+            &0,
+            b,
+            x,
+            &mut error,
+            dparm.as_mut_ptr(),
+        );
+    }
+    error
 }

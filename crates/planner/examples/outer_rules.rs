@@ -1,50 +1,26 @@
-//! Prints which discrete states and single-hand holds the outer level admits on the paper's
-//! box under the inner level's partner model ([`dcm_planner::outer_params`]), per orientation,
-//! and the path it finds: `cargo run --release -p dcm-planner --example outer_rules -- K_PHI
-//! CORRIDOR_DEG LOAD_SHARE` (defaults 15, 30, 0). Environment: `ZMIN` (reach boxes' lower z,
-//! default 0.92 m), `GOAL`, `PGOAL` (task and partner goal, deg), `SL`, `SR` (start contacts),
-//! `STATES` set: list the feasible contact pairs.
+//! Prints which discrete states and single-hand holds the outer level admits on the scenarios'
+//! box task ([`dcm_search::box_task`]) under the inner level's partner model
+//! ([`dcm_planner::outer_params`]), per orientation, and the path it finds: `cargo run --release
+//! -p dcm-planner --example outer_rules -- K_PHI CORRIDOR_DEG LOAD_SHARE` (defaults 15, 30, 0).
+//! Environment: `ZMIN` (reach boxes' lower z, default 0.92 m), `GOAL`, `PGOAL` (task and
+//! partner goal, deg), `SL`, `SR` (start contacts), `STATES` set: list the feasible contact
+//! pairs.
 
-use dcm_model::{ObjectDescription, PartnerModel, Pose, RigidObject, Shape};
 use dcm_planner::{PlannerConfig, outer_params};
-use dcm_search::{DyadicState, DyadicTask, HandLimits, PlaneBox, build_problem};
+use dcm_search::{DyadicState, DyadicTask, box_task, build_problem};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let env = |name: &str, default: f64| -> Result<f64, std::num::ParseFloatError> {
         std::env::var(name).map_or(Ok(default), |v| v.parse())
     };
-    let zmin = env("ZMIN", 0.92)?;
+    let zmin = env("ZMIN", box_task::MEASURED_REACH_FLOOR)?;
     let goal_deg = env("GOAL", 90.0)?;
     let start = [env("SL", 14.0)? as usize, env("SR", 10.0)? as usize];
-    let object = RigidObject::new(ObjectDescription {
-        shape: Shape::Box {
-            width: 0.63,
-            height: 0.36,
-        },
-        length: 0.96,
-        mass: 10.0,
-        friction: 0.5,
-    })?;
+    let object = box_task::paper_box()?;
     let k_phi: f64 = std::env::args().nth(1).map_or(Ok(15.0), |a| a.parse())?;
-    let partner = PartnerModel::new(
-        Pose::new(0.0, 1.13, env("PGOAL", goal_deg)?.to_radians()),
-        [500.0, 500.0, k_phi],
-        [50.0, 50.0, 1.0],
-    )?
-    .with_load_share(std::env::args().nth(3).map_or(Ok(0.0), |a| a.parse())?)?;
-    let search = dcm_search::DyadicParams {
-        hand_limits: Some(HandLimits {
-            left: PlaneBox {
-                y: [0.0, 0.40],
-                z: [zmin, 1.6],
-            },
-            right: PlaneBox {
-                y: [-0.40, 0.0],
-                z: [zmin, 1.6],
-            },
-        }),
-        ..dcm_search::DyadicParams::default()
-    };
+    let partner = box_task::partner(env("PGOAL", goal_deg)?.to_radians(), k_phi, 1.0)?
+        .with_load_share(std::env::args().nth(3).map_or(Ok(0.0), |a| a.parse())?)?;
+    let search = box_task::reach_params(zmin);
     let mut config = PlannerConfig::for_object(&object, search);
     if let (Some(corridor), Some(deg)) =
         (config.settings.corridor.as_mut(), std::env::args().nth(2))

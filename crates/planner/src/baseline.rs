@@ -16,14 +16,14 @@ use std::time::{Duration, Instant};
 
 use dcm_holm::multiphase::{ChainSegment, ChainTask, Multiphase};
 use dcm_holm::{HandStart, PrimitiveKind};
-use dcm_model::{PartnerModel, Phase, Plan, Pose, RigidObject, Velocity};
+use dcm_model::{PartnerModel, Plan, Pose, RigidObject, Velocity};
 use dcm_nlp::SolveStatus;
 use dcm_search::DyadicPlan;
 
 use crate::error::PlannerError;
 use crate::fallback::fallback_plan;
 use crate::segment::{HandState, Segment, nearest_branch, segments_with_runs};
-use crate::stream::PlannerConfig;
+use crate::stream::{PlannerConfig, Reached};
 
 /// What the whole-path solve produced.
 #[derive(Debug, Clone)]
@@ -85,25 +85,6 @@ fn chain_segments(
     out
 }
 
-/// Where the hands are at the end of `plan`, as the next segment's start.
-fn hands_at_end(plan: &Plan) -> Result<[HandState; 2], PlannerError> {
-    let last = plan
-        .knots
-        .last()
-        .ok_or_else(|| PlannerError::InvalidInput {
-            what: "segment plan",
-            reason: "no knots".into(),
-        })?;
-    Ok([&last.left, &last.right].map(|hand| match hand.phase {
-        Phase::Contact | Phase::PreContact => HandState::Contact {
-            beta: hand.contact.beta,
-        },
-        Phase::Swing => HandState::Swing {
-            contact: hand.contact,
-        },
-    }))
-}
-
 /// The stream's interpolated segments chained end to end.
 fn interpolated_seed(
     object: &RigidObject,
@@ -125,7 +106,7 @@ fn interpolated_seed(
             p.target,
             config.swing_clearance,
         )?;
-        hands = hands_at_end(&plan)?;
+        hands = Reached::end_of(&plan)?.hands;
         if let Some(last) = plan.knots.last() {
             state = (last.pose, last.velocity);
         }
@@ -202,8 +183,8 @@ pub fn solve_whole_path(
 mod tests {
     use std::f64::consts::{FRAC_PI_2, TAU};
 
-    use dcm_model::{ObjectDescription, Shape};
-    use dcm_search::{ContactSet, DyadicParams, DyadicTask, HandLimits, PlaneBox};
+    use dcm_model::Phase;
+    use dcm_search::{DyadicTask, box_task};
 
     use super::*;
     use crate::stream::plan;
@@ -212,42 +193,12 @@ mod tests {
     /// turned by 90 deg under the arms' reach boxes, with a partner who carries half the
     /// weight, holds the position and follows the rotation.
     fn box_task() -> (RigidObject, PartnerModel, PlannerConfig, DyadicTask) {
-        let object = RigidObject::new(ObjectDescription {
-            shape: Shape::Box {
-                width: 0.63,
-                height: 0.36,
-            },
-            length: 0.96,
-            mass: 10.0,
-            friction: 0.5,
-        })
-        .unwrap();
-        let partner = PartnerModel::new(
-            Pose::new(0.0, 1.13, FRAC_PI_2),
-            [500.0, 500.0, 0.0],
-            [50.0, 50.0, 1.0],
-        )
-        .unwrap()
-        .with_load_share(0.5)
-        .unwrap();
-        let search = DyadicParams {
-            hand_limits: Some(HandLimits {
-                left: PlaneBox {
-                    y: [0.0, 0.40],
-                    z: [0.7, 1.6],
-                },
-                right: PlaneBox {
-                    y: [-0.40, 0.0],
-                    z: [0.7, 1.6],
-                },
-            }),
-            ..DyadicParams::default()
-        };
-        let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-        let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU));
+        let object = box_task::paper_box().unwrap();
+        let partner = box_task::carrying_follower(FRAC_PI_2).unwrap();
+        let search = box_task::reach_params(box_task::PLANNER_REACH_FLOOR);
         let task = DyadicTask {
             start_phi: 0.0,
-            start_contacts: [at(0.252, -0.18), at(0.0, -0.18)],
+            start_contacts: box_task::bottom_contacts(&object, 16, [0.252, 0.0]).unwrap(),
             goal_phi: FRAC_PI_2,
             goal_contacts: None,
         };

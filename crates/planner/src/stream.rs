@@ -185,14 +185,7 @@ pub fn outer_params(
 /// the default relaxation (1e-8 relative on the cone coefficients' bounds) let converged
 /// segments miss that by 1.2-1.4e-6 N (measured on the box task).
 pub fn segment_solver() -> IpoptSolver {
-    let mut solver = dcm_holm::benchmark::solver(HessianMode::Exact);
-    let options = solver
-        .options()
-        .clone()
-        .number("constr_viol_tol", 1e-9)
-        .number("bound_relax_factor", 0.0);
-    *solver.options_mut() = options;
-    solver
+    dcm_holm::benchmark::strict_solver(HessianMode::Exact)
 }
 
 /// How a segment was obtained.
@@ -243,15 +236,15 @@ impl SegmentResult {
 
 /// The continuous state at a segment boundary.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Reached {
+pub(crate) struct Reached {
     pose: Pose<f64>,
     velocity: Velocity<f64>,
-    hands: [HandState; 2],
+    pub(crate) hands: [HandState; 2],
 }
 
 impl Reached {
     /// The last knot of `plan`.
-    fn end_of(plan: &Plan) -> Result<Self, PlannerError> {
+    pub(crate) fn end_of(plan: &Plan) -> Result<Self, PlannerError> {
         let last = plan
             .knots
             .last()
@@ -294,6 +287,11 @@ pub struct SegmentStream {
     contacts: ContactSet,
     /// The task's goal orientation (rad), not necessarily on the grid.
     goal_phi: f64,
+    /// The task's goal position of the CoM in the plane (m); the search's centre unless set.
+    goal_position: [f64; 2],
+    /// Orientation and position where the nominal translation line starts: the task's start,
+    /// or the nominal point at the orientation reached when the goal last changed.
+    nominal_origin: (f64, [f64; 2]),
     goal_contacts: Option<[usize; 2]>,
     /// Every discrete path searched, the current one last.
     paths: Vec<DyadicPlan>,
@@ -349,6 +347,8 @@ pub fn plan(
         partner: *partner,
         contacts,
         goal_phi: task.goal_phi,
+        goal_position: [cx, cz],
+        nominal_origin: (task.start_phi, [cx, cz]),
         goal_contacts: task.goal_contacts,
         paths: Vec::new(),
         segments: Vec::new(),
@@ -461,6 +461,8 @@ impl SegmentStream {
             self.next -= 1;
         }
         self.state = self.yielded;
+        let phi = self.state.pose.phi;
+        self.nominal_origin = (phi, self.nominal_position(phi));
         self.partner = partner;
         self.goal_phi = goal_phi;
         self.goal_contacts = None;
@@ -604,9 +606,44 @@ impl SegmentStream {
         }
     }
 
+    /// Moves the object's goal position (the outer level plans orientation and contacts only;
+    /// the inner level carries the translation, see [`Self::segment_goal_position`]). It holds
+    /// for the rest of the stream, across replans.
+    pub fn set_goal_position(&mut self, position: [f64; 2]) -> Result<(), PlannerError> {
+        if let Some(bad) = position.iter().find(|v| !v.is_finite()) {
+            return Err(PlannerError::InvalidInput {
+                what: "goal position",
+                reason: format!("{bad} is not finite"),
+            });
+        }
+        self.goal_position = position;
+        Ok(())
+    }
+
+    /// Where `segment` should leave the CoM: on the nominal line from where the stream (or the
+    /// last replan) began to the goal position, at the fraction of the rotation the segment's
+    /// target orientation has covered. A regrasp holds the position, the last rotation ends at
+    /// the goal, a task without rotation translates in its one segment, and drift of the reached
+    /// state is pulled back to the line rather than carried on.
+    fn segment_goal_position(&self, segment: &Segment) -> [f64; 2] {
+        self.nominal_position(segment.goal_phi)
+    }
+
+    /// The point of the nominal translation line at orientation `phi`.
+    fn nominal_position(&self, phi: f64) -> [f64; 2] {
+        let (phi0, p0) = self.nominal_origin;
+        let span = self.goal_phi - phi0;
+        let share = if span.abs() < 1e-9 {
+            1.0
+        } else {
+            ((phi - phi0) / span).clamp(0.0, 1.0)
+        };
+        [0, 1].map(|i| p0[i] + share * (self.goal_position[i] - p0[i]))
+    }
+
     /// The segment's HOLM task from the current (reached) state.
     fn task(&self, segment: &Segment) -> Task {
-        let [cx, cz] = self.config.search.centre;
+        let [cx, cz] = self.segment_goal_position(segment);
         let hands = self.state.hands.map(|h| match h {
             HandState::Contact { beta } => HandStart::Contact { beta },
             HandState::Swing { contact } => HandStart::Swing { contact },

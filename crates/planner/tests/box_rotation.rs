@@ -4,27 +4,19 @@
 
 mod common;
 
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::FRAC_PI_2;
 use std::time::Instant;
 
-use common::{arm_limits, carrying_follower, check_segment, join, paper_box};
+use common::{arm_limits, box_turn, carrying_follower, check_segment, join, paper_box};
 use dcm_planner::{PlannerConfig, plan, segments_with_runs};
-use dcm_search::{ContactSet, DyadicTask, Transition};
+use dcm_search::Transition;
 
 #[test]
 fn ninety_degrees_under_the_arm_limits_needs_a_regrasp_per_arm() {
     let object = paper_box();
     let partner = carrying_follower(FRAC_PI_2);
     let config = PlannerConfig::for_object(&object, arm_limits());
-    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-    // Left hand under the bottom's right end, right hand under its centre.
-    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU));
-    let task = DyadicTask {
-        start_phi: 0.0,
-        start_contacts: [at(0.252, -0.18), at(0.0, -0.18)],
-        goal_phi: FRAC_PI_2,
-        goal_contacts: None,
-    };
+    let task = box_turn(&object, FRAC_PI_2);
     let begun = Instant::now();
     let mut stream = plan(&object, &partner, config.clone(), &task).unwrap();
     let path = stream.path().clone();

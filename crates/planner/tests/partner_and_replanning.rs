@@ -3,18 +3,11 @@
 
 mod common;
 
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::FRAC_PI_2;
 
-use common::{arm_limits, carrying_follower, check_segment, join, paper_box};
-use dcm_model::{PartnerModel, Pose};
+use common::{arm_limits, box_turn, carrying_follower, check_segment, join, paper_box};
 use dcm_planner::{PlannerConfig, SegmentResult, plan};
-use dcm_search::{ContactSet, DyadicTask};
-
-fn bottom_start(object: &dcm_model::RigidObject) -> [usize; 2] {
-    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU));
-    [at(0.252, -0.18), at(0.0, -0.18)]
-}
+use dcm_search::box_task;
 
 /// How far (rad) the optimized orientation leaves the range the outer level's path spans over
 /// a segment (from its start node's orientation to its target's).
@@ -34,19 +27,9 @@ fn departure(r: &SegmentResult, discrete_start: f64) -> f64 {
 fn a_partner_who_does_not_support_the_rotation_makes_the_plan_depart_from_the_outer_path() {
     let object = paper_box();
     // Fig. 15/16: K and D on phi zero, no share of the weight.
-    let partner = PartnerModel::new(
-        Pose::new(0.0, 1.13, FRAC_PI_2),
-        [500.0, 500.0, 0.0],
-        [50.0, 50.0, 0.0],
-    )
-    .unwrap();
+    let partner = box_task::partner(FRAC_PI_2, 0.0, 0.0).unwrap();
     let config = PlannerConfig::for_object(&object, arm_limits());
-    let task = DyadicTask {
-        start_phi: 0.0,
-        start_contacts: bottom_start(&object),
-        goal_phi: FRAC_PI_2,
-        goal_contacts: None,
-    };
+    let task = box_turn(&object, FRAC_PI_2);
     let mut stream = plan(&object, &partner, config.clone(), &task).unwrap();
     let results: Vec<SegmentResult> = stream.by_ref().map(Result::unwrap).collect();
     for r in &results {
@@ -95,12 +78,7 @@ fn goal_change_after(handed_out: usize) {
     let object = paper_box();
     let (first_goal, new_goal) = (150f64.to_radians(), -55f64.to_radians());
     let config = PlannerConfig::for_object(&object, arm_limits());
-    let task = DyadicTask {
-        start_phi: 0.0,
-        start_contacts: bottom_start(&object),
-        goal_phi: first_goal,
-        goal_contacts: None,
-    };
+    let task = box_turn(&object, first_goal);
     let old_partner = carrying_follower(first_goal);
     let mut stream = plan(&object, &old_partner, config.clone(), &task).unwrap();
     let old_path = stream.path().clone();

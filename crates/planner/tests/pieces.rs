@@ -4,23 +4,14 @@
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI, TAU};
 
 use dcm_holm::{Hand, Primitive, PrimitiveKind, Settings};
-use dcm_model::{ObjectDescription, Phase, PolarContact, Pose, RigidObject, Shape};
+use dcm_model::{Phase, PolarContact, Pose, RigidObject};
 use dcm_planner::{
     HandState, PlannerError, concatenate, fallback_plan, nearest_branch, quintic, segments,
 };
 use dcm_search::{DyadicPlan, DyadicState, PlanStep, StepContact, Transition};
 
 fn paper_box() -> RigidObject {
-    RigidObject::new(ObjectDescription {
-        shape: Shape::Box {
-            width: 0.63,
-            height: 0.36,
-        },
-        length: 0.96,
-        mass: 10.0,
-        friction: 0.5,
-    })
-    .unwrap()
+    dcm_search::box_task::paper_box().unwrap()
 }
 
 #[test]

@@ -4,13 +4,12 @@
 
 mod common;
 
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::FRAC_PI_2;
 
 use common::paper_box;
 use dcm_holm::PrimitiveKind;
-use dcm_model::{PartnerModel, Pose};
 use dcm_planner::{PlannerConfig, SegmentResult, plan};
-use dcm_search::{ContactSet, DyadicParams, DyadicTask, HandLimits, PlaneBox};
+use dcm_search::{DyadicTask, box_task};
 
 #[test]
 fn an_infeasible_regrasp_is_searched_around_from_the_node_reached() {
@@ -18,34 +17,15 @@ fn an_infeasible_regrasp_is_searched_around_from_the_node_reached() {
     // A partner leading the rotation (K_phi = 15 N m/rad toward 90 deg) pulls with 23.6 N m at
     // the start; the outer level's own rules (not matched to the inner level's partner) let a
     // hand at the bottom's centre hold alone there, which the inner level cannot realize.
-    let partner = PartnerModel::new(
-        Pose::new(0.0, 1.13, FRAC_PI_2),
-        [500.0, 500.0, 15.0],
-        [50.0, 50.0, 1.0],
-    )
-    .unwrap();
-    let search = DyadicParams {
-        hand_limits: Some(HandLimits {
-            left: PlaneBox {
-                y: [0.0, 0.40],
-                z: [0.92, 1.6],
-            },
-            right: PlaneBox {
-                y: [-0.40, 0.0],
-                z: [0.92, 1.6],
-            },
-        }),
-        ..DyadicParams::default()
-    };
+    let partner = box_task::partner(FRAC_PI_2, 15.0, 1.0).unwrap();
+    let search = box_task::reach_params(box_task::MEASURED_REACH_FLOOR);
     let mut config = PlannerConfig::for_object(&object, search);
     config.match_partner_model = false;
     // One re-search, so the test stays short.
     config.max_searches = 2;
-    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU));
     let task = DyadicTask {
         start_phi: 0.0,
-        start_contacts: [at(0.252, -0.18), at(-0.252, -0.18)],
+        start_contacts: box_task::bottom_contacts(&object, 16, [0.252, -0.252]).unwrap(),
         goal_phi: FRAC_PI_2,
         goal_contacts: None,
     };
@@ -109,14 +89,7 @@ fn a_hand_landing_nearer_another_contact_makes_the_outer_level_search_from_there
     // The inner level may land a hand up to 0.4 rad from its discrete target: more than half
     // the spacing of the box's contacts, so it can end nearer a neighbour.
     config.landing_window = 0.4;
-    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU));
-    let task = DyadicTask {
-        start_phi: 0.0,
-        start_contacts: [at(0.252, -0.18), at(0.0, -0.18)],
-        goal_phi: FRAC_PI_2,
-        goal_contacts: None,
-    };
+    let task = common::box_turn(&object, FRAC_PI_2);
     let mut stream = plan(&object, &partner, config.clone(), &task).unwrap();
     let results: Vec<SegmentResult> = stream.by_ref().map(Result::unwrap).collect();
     for r in &results {

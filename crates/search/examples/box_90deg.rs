@@ -5,50 +5,17 @@
 
 use std::time::Instant;
 
-use dcm_model::{ObjectDescription, PartnerModel, Pose, RigidObject, Shape};
-use dcm_search::{
-    ContactSet, DyadicParams, DyadicTask, HandLimits, PlaneBox, SearchProblem, astar,
-    build_problem, plan_path,
-};
+use dcm_search::{DyadicTask, SearchProblem, astar, box_task, build_problem, plan_path};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let object = RigidObject::new(ObjectDescription {
-        shape: Shape::Box {
-            width: 0.63,
-            height: 0.36,
-        },
-        length: 0.96,
-        mass: 10.0,
-        friction: 0.5,
-    })?;
+    let object = box_task::paper_box()?;
     let goal_phi = 90f64.to_radians();
     // A follower in rotation (K_phi = 0); the leaders at the end differ only in K_phi.
-    let partner = PartnerModel::new(
-        Pose::new(0.0, 1.13, goal_phi),
-        [500.0, 500.0, 0.0],
-        [50.0, 50.0, 1.0],
-    )?;
-    let params = DyadicParams {
-        hand_limits: Some(HandLimits {
-            left: PlaneBox {
-                y: [0.0, 0.40],
-                z: [0.92, 1.6],
-            },
-            right: PlaneBox {
-                y: [-0.40, 0.0],
-                z: [0.92, 1.6],
-            },
-        }),
-        ..DyadicParams::default()
-    };
-    let contacts = ContactSet::for_shape(
-        &object.description().shape,
-        object.outline(),
-        params.contacts_per_hand,
-    )?;
+    let partner = box_task::partner(goal_phi, 0.0, 1.0)?;
+    let params = box_task::reach_params(box_task::MEASURED_REACH_FLOOR);
     // Both hands under the bottom face, 0.252 m either side of the centre.
-    let left = contacts.nearest((-0.18f64).atan2(0.252).rem_euclid(std::f64::consts::TAU));
-    let right = contacts.nearest((-0.18f64).atan2(-0.252).rem_euclid(std::f64::consts::TAU));
+    let [left, right] =
+        box_task::bottom_contacts(&object, params.contacts_per_hand, [0.252, -0.252])?;
     let task = DyadicTask {
         start_phi: 0.0,
         start_contacts: [left, right],
@@ -87,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "90 deg box task: window {}..{} deg, {} contacts per hand",
         f64::from(lo) * 30.0,
         f64::from(hi) * 30.0,
-        contacts.len()
+        problem.contacts().len()
     );
     println!(
         "{:>4} {:>7} {:>5} {:>5}  transition",
@@ -129,11 +96,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         total_s * 1e3
     );
     for k_phi in [5.0, 15.0] {
-        let leader = PartnerModel::new(
-            Pose::new(0.0, 1.13, goal_phi),
-            [500.0, 500.0, k_phi],
-            [50.0, 50.0, 1.0],
-        )?;
+        let leader = box_task::partner(goal_phi, k_phi, 1.0)?;
         match plan_path(&object, &leader, &params, &task) {
             Ok(plan) => println!(
                 "K_phi {k_phi}: cost {:.4} m, {} steps",

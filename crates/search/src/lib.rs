@@ -13,6 +13,7 @@
 //! come in as a plain parameter ([`HandLimits`]).
 
 pub mod astar;
+pub mod box_task;
 pub mod dijkstra;
 pub mod dyadic;
 pub mod error;

@@ -2,59 +2,31 @@
 //! Dijkstra, admissibility of the heuristic, the Fig. 19 regrasp structure and the path's costs
 //! recomputed from its geometry.
 
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::FRAC_PI_2;
 
-use dcm_model::{ObjectDescription, PartnerModel, Pose, RigidObject, Shape};
+use dcm_model::{PartnerModel, RigidObject};
 use dcm_search::{
-    ContactSet, DyadicParams, DyadicState, DyadicTask, HandLimits, PlanError, PlaneBox,
-    SearchProblem, Transition, astar, build_problem, dijkstra, plan_path,
+    DyadicParams, DyadicState, DyadicTask, PlanError, SearchProblem, Transition, astar, box_task,
+    build_problem, dijkstra, plan_path,
 };
 
 fn paper_box() -> RigidObject {
-    RigidObject::new(ObjectDescription {
-        shape: Shape::Box {
-            width: 0.63,
-            height: 0.36,
-        },
-        length: 0.96,
-        mass: 10.0,
-        friction: 0.5,
-    })
-    .unwrap()
+    box_task::paper_box().unwrap()
 }
 
 /// A follower in rotation, stiff in translation toward the nominal centre.
 fn follower() -> PartnerModel {
-    PartnerModel::new(
-        Pose::new(0.0, 1.13, FRAC_PI_2),
-        [500.0, 500.0, 0.0],
-        [50.0, 50.0, 1.0],
-    )
-    .unwrap()
+    box_task::partner(FRAC_PI_2, 0.0, 1.0).unwrap()
 }
 
 /// The robot's reachable boxes at its stance (world y, z), from the IK measurements.
 fn arm_limits() -> DyadicParams {
-    DyadicParams {
-        hand_limits: Some(HandLimits {
-            left: PlaneBox {
-                y: [0.0, 0.40],
-                z: [0.92, 1.6],
-            },
-            right: PlaneBox {
-                y: [-0.40, 0.0],
-                z: [0.92, 1.6],
-            },
-        }),
-        ..DyadicParams::default()
-    }
+    box_task::reach_params(box_task::MEASURED_REACH_FLOOR)
 }
 
 /// Both hands under the bottom face, 0.252 m either side of the centre.
 fn bottom_start(object: &RigidObject) -> [usize; 2] {
-    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU));
-    [at(0.252, -0.18), at(-0.252, -0.18)]
+    box_task::bottom_contacts(object, 16, [0.252, -0.252]).unwrap()
 }
 
 fn box_task(object: &RigidObject) -> DyadicTask {
@@ -68,12 +40,7 @@ fn box_task(object: &RigidObject) -> DyadicTask {
 
 /// The scenarios' partner: leading in rotation (K_phi = 15 N m/rad toward the goal).
 fn leader() -> PartnerModel {
-    PartnerModel::new(
-        Pose::new(0.0, 1.13, FRAC_PI_2),
-        [500.0, 500.0, 15.0],
-        [50.0, 50.0, 1.0],
-    )
-    .unwrap()
+    box_task::partner(FRAC_PI_2, 15.0, 1.0).unwrap()
 }
 
 #[test]
@@ -268,9 +235,10 @@ fn with_the_partner_torque_as_a_load_one_hand_must_cancel_it() {
         ..DyadicParams::default()
     };
     let task = box_task(&object);
-    let set = ContactSet::for_shape(&object.description().shape, object.outline(), 16).unwrap();
-    let at = |x: f64, z: f64| set.nearest(z.atan2(x).rem_euclid(TAU)) as u16;
-    let (centre, left_corner) = (at(0.0, -0.18), at(-0.252, -0.18));
+    let [centre, left_corner] = box_task::bottom_contacts(&object, 16, [0.0, -0.252])
+        .unwrap()
+        .map(|c| c as u16);
+    let [right_corner, _] = box_task::bottom_contacts(&object, 16, [0.252, 0.0]).unwrap();
     let (loaded, _) = build_problem(&object, &leader(), &strict, &task).unwrap();
     let (free, _) = build_problem(&object, &leader(), &DyadicParams::default(), &task).unwrap();
     // Under the centre: no pivot torque at all, so it holds only when the partner's torque is
@@ -281,7 +249,10 @@ fn with_the_partner_torque_as_a_load_one_hand_must_cancel_it() {
     // -24.7 N m, within the friction cone's and the partner's 24.5 N of slack of -23.6 N m.
     assert_eq!(loaded.single_hand_holds(0, left_corner), Some(true));
     // The mirrored corner turns the other way: it would add to the partner's pull.
-    assert_eq!(loaded.single_hand_holds(0, at(0.252, -0.18)), Some(false));
+    assert_eq!(
+        loaded.single_hand_holds(0, right_corner as u16),
+        Some(false)
+    );
     // A follower exerts no torque: the rule is the strict one either way.
     let (follow, _) = build_problem(&object, &follower(), &strict, &task).unwrap();
     assert_eq!(follow.single_hand_holds(0, centre), Some(true));

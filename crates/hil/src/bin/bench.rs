@@ -45,9 +45,11 @@ enum Command {
         /// Print every task's outcome (to stderr).
         #[arg(long)]
         verbose: bool,
-        /// Use a follower in rotation carrying half the weight instead of the scenario's gains.
+        /// Use the scenarios' partner, who leads the rotation (K_phi = 15 toward the goal),
+        /// instead of the default follower in rotation who carries half the weight: with the
+        /// leader the outer level finds no start for the large rotations (groups iii-v).
         #[arg(long)]
-        follower: bool,
+        leader: bool,
     },
     /// Replanning after a goal change: box 150 -> -55 deg, cylinder 90 -> 180 deg.
     Replan {
@@ -69,8 +71,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             json,
             tasks,
             verbose,
-            follower,
-        } => bilevel(json, tasks, verbose, follower),
+            leader,
+        } => bilevel(json, tasks, verbose, leader),
         Command::Replan { json } => replan(json),
     }
 }
@@ -116,13 +118,13 @@ fn bilevel(
     json: bool,
     per_group: usize,
     verbose: bool,
-    follower: bool,
+    leader: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use dcm_hil::table2::{BenchPartner, SEED, rows, run_task, tasks};
-    let partner = if follower {
-        BenchPartner::Follower
-    } else {
+    let partner = if leader {
         BenchPartner::Scenario
+    } else {
+        BenchPartner::Follower
     };
     let begun = std::time::Instant::now();
     let mut outcomes = Vec::new();

@@ -4,54 +4,37 @@
 #![allow(dead_code)]
 
 use dcm_holm::{HandPattern, verify};
-use dcm_model::{ObjectDescription, PartnerModel, Phase, Plan, Pose, RigidObject, Shape};
+use dcm_model::{PartnerModel, Phase, Plan, RigidObject};
 use dcm_planner::{PlannerConfig, SegmentResult, SegmentStatus, concatenate};
-use dcm_search::{DyadicParams, HandLimits, PlaneBox};
+use dcm_search::{DyadicParams, DyadicTask, box_task};
 
 /// The paper's box: 0.63 m x 0.36 m, 0.96 m long, 10 kg, mu 0.5.
 pub fn paper_box() -> RigidObject {
-    RigidObject::new(ObjectDescription {
-        shape: Shape::Box {
-            width: 0.63,
-            height: 0.36,
-        },
-        length: 0.96,
-        mass: 10.0,
-        friction: 0.5,
-    })
-    .unwrap()
+    box_task::paper_box().unwrap()
 }
 
 /// Each arm reaches its own side of the box's vertical mid-plane (rule 1 with a margin of
 /// none), from 0.7 m to 1.6 m above the floor; the box's centre is at 1.13 m. A 90 deg turn
 /// carries a bottom contact of either hand to the other hand's side, so each must regrasp.
 pub fn arm_limits() -> DyadicParams {
-    DyadicParams {
-        hand_limits: Some(HandLimits {
-            left: PlaneBox {
-                y: [0.0, 0.40],
-                z: [0.7, 1.6],
-            },
-            right: PlaneBox {
-                y: [-0.40, 0.0],
-                z: [0.7, 1.6],
-            },
-        }),
-        ..DyadicParams::default()
-    }
+    box_task::reach_params(box_task::PLANNER_REACH_FLOOR)
 }
 
 /// A partner who carries half the weight at the far end and holds the position
 /// (K = 500 N/m, D = 50 N s/m) but follows the rotation (K_phi = 0, D_phi = 1 N m s).
 pub fn carrying_follower(goal_phi: f64) -> PartnerModel {
-    PartnerModel::new(
-        Pose::new(0.0, 1.13, goal_phi),
-        [500.0, 500.0, 0.0],
-        [50.0, 50.0, 1.0],
-    )
-    .unwrap()
-    .with_load_share(0.5)
-    .unwrap()
+    box_task::carrying_follower(goal_phi).unwrap()
+}
+
+/// The box task's turn from 0 to `goal_phi`, starting with the left hand under the bottom's
+/// right end (0.252 m from the centre) and the right hand under its centre.
+pub fn box_turn(object: &RigidObject, goal_phi: f64) -> DyadicTask {
+    DyadicTask {
+        start_phi: 0.0,
+        start_contacts: box_task::bottom_contacts(object, 16, [0.252, 0.0]).unwrap(),
+        goal_phi,
+        goal_contacts: None,
+    }
 }
 
 /// The checks of every handed-out segment: converged, passes the verifier again (from the
