@@ -212,7 +212,7 @@ fn plan_box_90deg_writes_a_continuous_plan_to_the_goal_and_its_plot() {
 }
 
 #[test]
-fn plan_with_a_passive_partner_regrasps_and_its_exit_code_says_whether_all_converged() {
+fn plan_with_a_passive_partner_regrasps_and_every_segment_converges() {
     let (code, stdout, run, svg) = plan_with_outputs("box_passive_partner.toml");
     let all_good = run["success"] == true;
     let segments_good = run["segments"]
@@ -222,6 +222,9 @@ fn plan_with_a_passive_partner_regrasps_and_its_exit_code_says_whether_all_conve
         .all(|s| s["converged"] == true && s["verified"] == true);
     assert_eq!(all_good, segments_good && run["reaches_goal"] == true);
     assert_eq!(code, Some(if all_good { 0 } else { 1 }), "{stdout}");
+    // With the scenario's phase bounds taken as the segments' total (7 s for 12 intervals),
+    // one rotation re-integrated 1.7 cm off and fell back; the planner's 3 s keeps all.
+    assert!(all_good, "{stdout}");
     assert_continuous(&run);
     let (left, right) = assert_plot_matches(&run, &svg);
     // Regrasps happen here, so the band count above is tested on real swing phases.

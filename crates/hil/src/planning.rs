@@ -143,8 +143,13 @@ pub fn planner_config(
         swing_phase_max: p.swing_phase_max_s,
         ..config.settings
     };
-    config.contact_segment_time = 2.0 * p.contact_phase_max_s;
-    config.swing_segment_time = p.contact_phase_max_s + p.swing_phase_max_s;
+    // The scenario bounds each phase; a segment's total (eq. 15) keeps the planner's shorter
+    // calibrated bound unless the phases allow less: 12 intervals over the phases' full 7 s are
+    // too coarse for the partner's spring (see `dcm_planner::stream::CONTACT_SEGMENT_TIME`).
+    config.contact_segment_time = config.contact_segment_time.min(2.0 * p.contact_phase_max_s);
+    config.swing_segment_time = config
+        .swing_segment_time
+        .min(p.contact_phase_max_s + p.swing_phase_max_s);
     config
 }
 
