@@ -11,7 +11,7 @@ use dcm_model::{ModelError, ObjectDescription, PartnerModel, Plan, Pose, RigidOb
 use dcm_planner::{
     PlannerConfig, PlannerError, SegmentResult, SegmentStatus, concatenate, outer_params,
 };
-use dcm_scenario::{PlanarPose, Scenario};
+use dcm_scenario::{PartnerIntent, PlanarPose, Scenario};
 use dcm_search::{
     ContactSet, DyadicParams, DyadicPlan, DyadicState, DyadicTask, HandLimits, box_task,
     build_problem, plan_path,
@@ -106,13 +106,38 @@ pub fn object(scenario: &Scenario) -> Result<RigidObject, ModelError> {
 /// The partner model (eq. 27) of the scenario's first intention: its goal, gains and load share.
 pub fn partner(scenario: &Scenario) -> Result<PartnerModel, ModelError> {
     let p = &scenario.partner;
-    let g = scenario.goal;
+    let initial = PartnerIntent {
+        goal: scenario.goal,
+        stiffness: p.stiffness,
+        damping: p.damping,
+    };
+    partner_model(&initial, p.load_share)
+}
+
+/// The partner model of the intention in effect at simulated time `t_s` (the scenario's
+/// changes up to then applied), as the planner learns it when the change happens.
+pub fn partner_at(scenario: &Scenario, t_s: f64) -> Result<PartnerModel, ModelError> {
+    partner_model(&scenario.intent_at(t_s), scenario.partner.load_share)
+}
+
+fn partner_model(intent: &PartnerIntent, load_share: f64) -> Result<PartnerModel, ModelError> {
+    let (g, k, d) = (intent.goal, intent.stiffness, intent.damping);
     PartnerModel::new(
         Pose::new(g.x, g.z, g.phi),
-        [p.stiffness.x, p.stiffness.z, p.stiffness.phi],
-        [p.damping.x, p.damping.z, p.damping.phi],
+        [k.x, k.z, k.phi],
+        [d.x, d.z, d.phi],
     )?
-    .with_load_share(p.load_share)
+    .with_load_share(load_share)
+}
+
+/// Makes the scenario's partner a follower in rotation who carries half the weight
+/// (K_phi = 0, D_phi = 1 N m s, load share 0.5; translational gains kept): the partner under
+/// which the outer level finds regrasp paths for large rotations (see the README's
+/// benchmarks), used by `bench bilevel` and `bench replan`.
+pub fn make_partner_follower(scenario: &mut Scenario) {
+    scenario.partner.stiffness.phi = 0.0;
+    scenario.partner.damping.phi = 1.0;
+    scenario.partner.load_share = 0.5;
 }
 
 /// The outer level's parameters: the scenario's grid and contact count, the arms' reach boxes,

@@ -7,12 +7,14 @@
 
 use std::time::Instant;
 
-use dcm_model::{ModelError, PartnerModel, Plan, Pose};
+use dcm_model::{ModelError, Plan};
 use dcm_planner::{PlannerError, SegmentStatus, concatenate};
 use dcm_scenario::Scenario;
 use serde::Serialize;
 
-use crate::planning::{JOIN_TOLERANCE, PlanningError, ends_at, inputs};
+use crate::planning::{
+    JOIN_TOLERANCE, PlanningError, ends_at, inputs, make_partner_follower, partner_at,
+};
 
 /// One replanning case.
 #[derive(Debug, Clone, Copy)]
@@ -100,18 +102,6 @@ pub enum ReplanError {
     NoNewSegment(&'static str),
 }
 
-/// The partner model of the intention in effect at `t_s`.
-fn partner_at(scenario: &Scenario, t_s: f64) -> Result<PartnerModel, ModelError> {
-    let intent = scenario.intent_at(t_s);
-    let (g, k, d) = (intent.goal, intent.stiffness, intent.damping);
-    PartnerModel::new(
-        Pose::new(g.x, g.z, g.phi),
-        [k.x, k.z, k.phi],
-        [d.x, d.z, d.phi],
-    )?
-    .with_load_share(scenario.partner.load_share)
-}
-
 /// Runs one case: plans toward the first goal, takes the first segment, then replans toward
 /// the scenario's first goal change with the partner of that change.
 pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
@@ -119,9 +109,7 @@ pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
     let mut scenario =
         Scenario::from_str(c.text, c.origin).map_err(|e| ReplanError::Scenario(case, e))?;
     if c.follower {
-        scenario.partner.stiffness.phi = 0.0;
-        scenario.partner.damping.phi = 1.0;
-        scenario.partner.load_share = 0.5;
+        make_partner_follower(&mut scenario);
     }
     let change = scenario
         .partner

@@ -16,7 +16,9 @@ use dcm_scenario::Scenario;
 use dcm_search::DyadicTask;
 use serde::Serialize;
 
-use crate::planning::{PlanInputs, PlanningError, feasible_starts, has_path, inputs, run_inputs};
+use crate::planning::{
+    PlanInputs, PlanningError, feasible_starts, has_path, inputs, make_partner_follower, run_inputs,
+};
 
 /// The scenario the tasks are made from.
 const BOX_SCENARIO: &str = include_str!("../../../scenarios/box_90deg.toml");
@@ -89,9 +91,7 @@ pub fn box_scenario(
 ) -> Result<Scenario, dcm_scenario::ScenarioError> {
     let mut scenario = Scenario::from_str(BOX_SCENARIO, "box_90deg.toml")?;
     if partner == BenchPartner::Follower {
-        scenario.partner.stiffness.phi = 0.0;
-        scenario.partner.damping.phi = 1.0;
-        scenario.partner.load_share = 0.5;
+        make_partner_follower(&mut scenario);
     }
     scenario.start.phi = f64::from(start_deg).to_radians();
     scenario.goal.phi = f64::from(goal_deg).to_radians();
