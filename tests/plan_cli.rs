@@ -279,3 +279,20 @@ fn plan_carries_the_goal_translation_as_well_as_the_rotation() {
     assert!((lift - 0.1).abs() <= 0.01 + 1e-9, "lifted {lift} m");
     assert!(num(&last["x"]).abs() <= 0.01 + 1e-9, "{}", last["x"]);
 }
+
+#[test]
+fn plan_follows_a_partner_who_leads_the_rotation() {
+    // scenarios/spline_oval_90deg.toml: the partner pulls toward 90 deg with K_phi = 15 N m/rad.
+    // Through both-hands nodes that torque turns the object and is no load for the outer level.
+    let (code, stdout, run, _) = plan_with_outputs("spline_oval_90deg.toml");
+    assert_eq!(code, Some(0), "{stdout}");
+    assert_eq!(run["success"], true, "{stdout}");
+    for s in run["segments"].as_array().unwrap() {
+        assert_eq!(s["converged"], true, "{}", s["fallback_reason"]);
+        assert_eq!(s["verified"], true);
+    }
+    assert_continuous(&run);
+    // Built once before planning, as at the planner's start-up.
+    assert!(num(&run["build_s"]) > 0.0, "{}", run["build_s"]);
+    assert!(num(&run["first_segment_s"]) <= num(&run["full_path_s"]));
+}

@@ -9,7 +9,8 @@ use std::time::Instant;
 use dcm_holm::{HandPattern, PrimitiveKind, Settings, verify};
 use dcm_model::{ModelError, ObjectDescription, PartnerModel, Plan, Pose, RigidObject};
 use dcm_planner::{
-    PlannerConfig, PlannerError, SegmentResult, SegmentStatus, concatenate, outer_params,
+    PlannerConfig, PlannerError, PrimitiveLibrary, SegmentResult, SegmentStatus, concatenate,
+    outer_params,
 };
 use dcm_scenario::{PartnerIntent, PlanarPose, Scenario};
 use dcm_search::{
@@ -239,8 +240,9 @@ pub fn has_path(
 
 /// The start contacts: the preferred pair (hands under the object) if the outer level plans
 /// from it, else the pair nearest it (summed outline distance) among the feasible pairs it
-/// plans from. A partner that pulls toward its goal loads the hands with its torque (eq. 27),
-/// so hands under a box cannot always hold it still, e.g. against a pull toward 150 deg.
+/// plans from. A partner that pulls toward its goal loads a hand that holds alone during a
+/// regrasp with its torque (eq. 27), so from hands under a box there may be no regrasp the
+/// path can use, e.g. against a pull toward 150 deg.
 pub fn start_contacts(
     object: &RigidObject,
     partner: &PartnerModel,
@@ -377,6 +379,9 @@ pub struct PlanRun {
     pub searches: usize,
     /// Wall time of the outer level alone (s).
     pub search_s: f64,
+    /// Building the HOLM primitives (s): at the planner's start-up ([`prepare_library`], not in
+    /// the other times) and, for any not built then, during the stream (in the segment times).
+    pub build_s: f64,
     /// From the call until the first segment was ready (s): the receding horizon's latency.
     pub first_segment_s: f64,
     /// From the call until the last segment was ready (s).
@@ -465,12 +470,32 @@ pub fn ends_at(plan: &Plan, goal: &PlanarPose, orientation_tol: f64, position_to
 
 /// Plans `inputs`, streaming and timing every segment, and joins the segments.
 pub fn run_inputs(inputs: &PlanInputs) -> Result<PlanRun, PlanningError> {
+    run_inputs_with(inputs, &mut PrimitiveLibrary::new())
+}
+
+/// Builds the bilevel loop's primitives for `inputs`, as the planner does once at start-up.
+pub fn prepare_library(inputs: &PlanInputs) -> Result<PrimitiveLibrary, PlanningError> {
+    let mut library = PrimitiveLibrary::new();
+    library
+        .prepare(inputs.config.settings, &inputs.object, &inputs.partner)
+        .map_err(|e| PlanningError::Planner(e.into()))?;
+    Ok(library)
+}
+
+/// [`run_inputs`] with the primitives of `library`, which gets them back (with any the stream
+/// had to build) unless the outer level fails before the first segment.
+pub fn run_inputs_with(
+    inputs: &PlanInputs,
+    library: &mut PrimitiveLibrary,
+) -> Result<PlanRun, PlanningError> {
     let begun = Instant::now();
-    let mut stream = dcm_planner::plan(
+    let built_before = library.build_time();
+    let mut stream = dcm_planner::plan_with(
         &inputs.object,
         &inputs.partner,
         inputs.config.clone(),
         &inputs.task,
+        std::mem::take(library),
     )?;
     stream.set_goal_position([inputs.goal.x, inputs.goal.z])?;
     let search_s = begun.elapsed().as_secs_f64();
@@ -497,17 +522,22 @@ pub fn run_inputs(inputs: &PlanInputs) -> Result<PlanRun, PlanningError> {
     );
     let success = reaches_goal && records.iter().all(|r| r.converged && r.verified);
     let paths = stream.paths().to_vec();
+    let explored_nodes = stream.explored_nodes();
+    let searches = stream.searches();
+    *library = stream.into_library();
+    let build_s = (library.build_time() - built_before).as_secs_f64();
     Ok(PlanRun {
         regrasps: regrasps(&records, &paths),
         goal: inputs.goal,
         start_contacts: inputs.task.start_contacts,
-        explored_nodes: stream.explored_nodes(),
-        searches: stream.searches(),
+        explored_nodes,
+        searches,
         inner_s: records.iter().map(|r| r.solve_s).sum(),
         plan,
         paths,
         segments: records,
         search_s,
+        build_s,
         first_segment_s: first_segment.as_secs_f64(),
         full_path_s: full_path.as_secs_f64(),
         reaches_goal,
@@ -515,7 +545,12 @@ pub fn run_inputs(inputs: &PlanInputs) -> Result<PlanRun, PlanningError> {
     })
 }
 
-/// Plans `scenario` (see [`run_inputs`]).
+/// Plans `scenario` like the planner node: the primitives built first (see [`run_inputs`]).
 pub fn run_plan(scenario: &Scenario) -> Result<PlanRun, PlanningError> {
-    run_inputs(&inputs(scenario)?)
+    let inputs = inputs(scenario)?;
+    let mut library = prepare_library(&inputs)?;
+    let start_up = library.build_time();
+    let mut run = run_inputs_with(&inputs, &mut library)?;
+    run.build_s += start_up.as_secs_f64();
+    Ok(run)
 }

@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::planning::{
     JOIN_TOLERANCE, PlanningError, ends_at, inputs, make_partner_follower, partner_at,
+    prepare_library,
 };
 
 /// One replanning case.
@@ -119,11 +120,13 @@ pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
         .clone();
     let mut planned = inputs(&scenario).map_err(|e| ReplanError::Planning(case, e))?;
     let planner = |e| ReplanError::Planner(case, e);
-    let mut stream = dcm_planner::plan(
+    let library = prepare_library(&planned).map_err(|e| ReplanError::Planning(case, e))?;
+    let mut stream = dcm_planner::plan_with(
         &planned.object,
         &planned.partner,
         planned.config.clone(),
         &planned.task,
+        library,
     )
     .map_err(planner)?;
     // The goal changes while the first segment executes; the new plan takes over at its end.

@@ -11,13 +11,15 @@
 
 use std::time::Instant;
 
+use dcm_planner::PrimitiveLibrary;
 use dcm_planner::baseline::solve_whole_path;
 use dcm_scenario::Scenario;
 use dcm_search::DyadicTask;
 use serde::Serialize;
 
 use crate::planning::{
-    PlanInputs, PlanningError, feasible_starts, has_path, inputs, make_partner_follower, run_inputs,
+    PlanInputs, PlanningError, feasible_starts, has_path, inputs, make_partner_follower,
+    run_inputs_with,
 };
 
 /// The scenario the tasks are made from.
@@ -193,8 +195,9 @@ pub struct TaskOutcome {
     pub baseline_converged: Option<bool>,
 }
 
-/// Plans `task` with the bilevel loop and optimizes its discrete path as one NLP.
-pub fn run_task(task: &BenchTask) -> TaskOutcome {
+/// Plans `task` with the bilevel loop, on the primitives of `library` (built once for all
+/// tasks, as the planner builds them at start-up), and optimizes its discrete path as one NLP.
+pub fn run_task(task: &BenchTask, library: &mut PrimitiveLibrary) -> TaskOutcome {
     let mut outcome = TaskOutcome {
         group: task.group,
         start_deg: task.start_deg,
@@ -210,7 +213,7 @@ pub fn run_task(task: &BenchTask) -> TaskOutcome {
         full_path_baseline_s: None,
         baseline_converged: None,
     };
-    let run = match run_inputs(&task.inputs) {
+    let run = match run_inputs_with(&task.inputs, library) {
         Ok(run) => run,
         Err(err) => {
             outcome.error = Some(err.to_string());

@@ -8,6 +8,7 @@
 //! out as dcm-model's [`dcm_model::Plan`]; [`verify()`] checks them independently.
 
 pub mod benchmark;
+pub mod chart;
 pub mod contact;
 pub mod cost;
 pub mod dynamics;

@@ -13,7 +13,7 @@
 //!
 //! The constraint families are the primitive's (`dynamics`, `contact`, `swing`, `workspace`,
 //! `cost`), wired over the global knots: object collocation (eq. 11, 26, 27), friction cone
-//! and wrench (16, 25) with one contact angle per contact span (no slip, 17; on the surface,
+//! and wrench (16, 25) with one contact coordinate (`crate::chart`) per contact span (no slip, 17; on the surface,
 //! 18), workspace (14), swing kinematics and clearance (19, 20), lift-off and landing on the
 //! pre-contact knot (22), zero force outside contact (21, 23: fixed wrench variables), each
 //! arm's workspace box and each segment's corridor where the settings have them. The start
@@ -23,20 +23,20 @@
 //! its discrete target: intermediate states are soft, not banded, since the whole point of
 //! the one-problem formulation is that the path through them is optimized jointly.
 
-use std::f64::consts::PI;
 use std::ops::Range;
 use std::sync::Arc;
 use std::time::Duration;
 
 use dcm_model::{
-    Knot, ObjectDescription, Outline, PartnerModel, Plan, PolarContact, Pose, RigidObject, Velocity,
+    Knot, ObjectDescription, PartnerModel, Plan, PolarContact, Pose, RigidObject, Velocity,
 };
 use dcm_nlp::compose::{
     BlockValues, Composite, CompositeBuilder, ConstraintSet, JacobianBlock, VarSlices, VariableSet,
 };
 use dcm_nlp::{EvalError, IpoptSolver, Solution, SolveStatus, SparseNlp, SparsityPattern};
 
-use crate::contact::ConeWrench;
+use crate::chart::ContactChart;
+use crate::contact::{ConeWrench, FORCE_UNIT};
 use crate::dynamics::{ObjectCollocation, Trapezoid};
 use crate::error::HolmError;
 use crate::primitive::{Hand, HandPattern, KnotRole, Layout, Primitive};
@@ -46,7 +46,8 @@ use crate::task::{GoalTolerance, HandStart, Settings, Task};
 use crate::transcription::{
     ANGLE_BOUND, CorridorLeg, add_clearance, add_cone_wrench, add_contact_transition,
     add_goal_cost, add_hand_costs, add_object_dynamics, add_path_costs, add_surface_workspace,
-    add_swing_kinematics, add_swing_workspace, set_name, set_object_bounds, swing_start,
+    add_swing_kinematics, add_swing_workspace, contact_seed, set_name, set_object_bounds,
+    swing_start,
 };
 use crate::verify::{Report, verify};
 use crate::workspace::SurfaceHandPosition;
@@ -334,6 +335,7 @@ pub struct Multiphase {
     object: RigidObject,
     composite: Composite,
     constraint_names: Vec<String>,
+    chart: Arc<ContactChart>,
 }
 
 fn span_of(hand: &HandKnots, g: usize) -> Result<usize, HolmError> {
@@ -359,9 +361,10 @@ impl Multiphase {
         let primitives: Vec<Primitive> = task.segments.iter().map(|s| s.primitive).collect();
         let layout = ChainLayout::new(&primitives, settings.intervals_per_phase)?;
         let outline = Arc::new(object.outline().clone());
+        let chart = Arc::new(ContactChart::new(&outline)?);
         let mut b = CompositeBuilder::new();
         let mut names = Vec::new();
-        add_variables(&mut b, &settings, &layout)?;
+        add_variables(&mut b, &settings, &layout, &chart)?;
         let bound = task.segments.iter().map(|s| s.time_bound).sum();
         add_object_constraints(&mut b, &mut names, &layout, &object, &task.partner, bound)?;
         for hand in Hand::BOTH {
@@ -372,7 +375,7 @@ impl Multiphase {
                     &settings,
                     &layout,
                     hand,
-                    &outline,
+                    &chart,
                     task.object.friction,
                 )?;
             }
@@ -385,6 +388,7 @@ impl Multiphase {
             object,
             composite: b.build()?,
             constraint_names: names,
+            chart,
         };
         chain.fix_object_boundaries()?;
         chain.fix_contacts()?;
@@ -496,7 +500,7 @@ impl Multiphase {
                     hand.name()
                 )));
             }
-            let name = set_name("beta", hand);
+            let name = set_name("sigma", hand);
             let (mut lower, mut upper) = (
                 vec![-ANGLE_BOUND; knots.spans],
                 vec![ANGLE_BOUND; knots.spans],
@@ -506,9 +510,10 @@ impl Multiphase {
             })?;
             let mut initial = set.initial().to_vec();
             for &(span, beta) in &fixed_betas {
-                lower[span] = beta;
-                upper[span] = beta;
-                initial[span] = beta;
+                let sigma = self.chart.sigma(beta);
+                lower[span] = sigma;
+                upper[span] = sigma;
+                initial[span] = sigma;
             }
             let mut variables = self.composite.variables_mut();
             variables.set_bounds(&name, lower, upper)?;
@@ -603,8 +608,8 @@ impl Multiphase {
                 let firsts = (0..knots.len())
                     .filter(|&g| h.span[g].is_some() && (g == 0 || h.span[g - 1].is_none()));
                 values.push((
-                    set_name("beta", hand),
-                    firsts.map(|g| polar(g)[0]).collect(),
+                    set_name("sigma", hand),
+                    firsts.map(|g| self.chart.sigma(polar(g)[0])).collect(),
                 ));
             }
             if h.swings > 0 {
@@ -665,7 +670,7 @@ impl Multiphase {
             per_hand.push((
                 self.layout.hand(hand),
                 slice(&set_name("wrench", hand))?,
-                optional("beta"),
+                optional("sigma"),
                 optional("swing"),
             ));
         }
@@ -681,7 +686,7 @@ impl Multiphase {
                     hand_knots.roles[g],
                     &y,
                     outline,
-                    || Ok(beta[span_of(hand_knots, g)?]),
+                    || Ok(self.chart.beta(beta[span_of(hand_knots, g)?])),
                     || {
                         let j = swing_of(hand_knots, g)?;
                         Ok([swing[4 * j], swing[4 * j + 1]])
@@ -754,12 +759,13 @@ impl Multiphase {
 }
 
 /// `pose`, `vel` (3 per knot), `T` (one per phase) and per active hand `wrench` (3 per knot,
-/// zero where it does not push), `beta` (one per contact span), `force` (2 cone coefficients
+/// zero where it does not push), `sigma` (contact coordinate, one per contact span), `force` (2 cone coefficients
 /// per pushing knot) and `swing` (`beta, r, betad, rd` per swing knot).
 fn add_variables(
     b: &mut CompositeBuilder,
     settings: &Settings,
     layout: &ChainLayout,
+    chart: &ContactChart,
 ) -> Result<(), HolmError> {
     let knots = layout.knots();
     b.add_variables(VariableSet::new("pose", 3 * knots))?;
@@ -792,10 +798,9 @@ fn add_variables(
             VariableSet::new(set_name("wrench", hand), 3 * knots).with_bounds(lower, upper)?,
         )?;
         if h.spans > 0 {
-            // HOLM's only non-zero seed: the left hand on the left (rule 1 of the outer level).
-            let seed = if hand == Hand::Left { PI } else { 0.0 };
+            let seed = chart.sigma(contact_seed(hand));
             b.add_variables(
-                VariableSet::new(set_name("beta", hand), h.spans)
+                VariableSet::new(set_name("sigma", hand), h.spans)
                     .with_uniform_bounds(-ANGLE_BOUND, ANGLE_BOUND)?
                     .with_initial(vec![seed; h.spans])?,
             )?;
@@ -803,7 +808,7 @@ fn add_variables(
         if !h.pushing.is_empty() {
             b.add_variables(
                 VariableSet::new(set_name("force", hand), 2 * h.pushing.len())
-                    .with_uniform_bounds(0.0, settings.max_cone_coefficient)?,
+                    .with_uniform_bounds(0.0, settings.max_cone_coefficient / FORCE_UNIT)?,
             )?;
         }
         if h.swings > 0 {
@@ -861,9 +866,10 @@ fn add_hand_constraints(
     settings: &Settings,
     layout: &ChainLayout,
     hand: Hand,
-    outline: &Arc<Outline>,
+    chart: &Arc<ContactChart>,
     mu: f64,
 ) -> Result<(), HolmError> {
+    let outline = Arc::new(chart.outline().clone());
     let h = layout.hand(hand);
     let n = layout.n;
 
@@ -886,7 +892,7 @@ fn add_hand_constraints(
         .collect::<Result<Vec<_>, HolmError>>()?;
     if !stages.is_empty() {
         let cone = ConeWrench {
-            outline: outline.clone(),
+            chart: chart.clone(),
             mu,
         };
         add_cone_wrench(b, names, hand, cone, stages)?;
@@ -901,7 +907,7 @@ fn add_hand_constraints(
         .collect::<Result<Vec<_>, HolmError>>()?;
     if !stages.is_empty() {
         let surface = SurfaceHandPosition {
-            outline: outline.clone(),
+            chart: chart.clone(),
         };
         add_surface_workspace(b, names, hand, surface, hand_box, stages)?;
     }
@@ -971,7 +977,7 @@ fn add_hand_constraints(
             continue;
         }
         let transition = ContactTransition {
-            outline: outline.clone(),
+            chart: chart.clone(),
             intervals: n,
             landing: is_landing,
         };
@@ -1039,7 +1045,7 @@ fn add_costs(
 
 #[cfg(test)]
 mod tests {
-    use std::f64::consts::{FRAC_PI_3, FRAC_PI_6};
+    use std::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI};
 
     use dcm_model::{EndEffector, Phase, PolarContact};
     use dcm_nlp::HessianMode;
@@ -1179,7 +1185,8 @@ mod tests {
             for k in &whole.knots {
                 let e = if hand == 0 { &k.left } else { &k.right };
                 assert_eq!(e.phase, Phase::Contact);
-                assert_eq!(e.contact.beta, beta);
+                // Fixed through the contact coordinate, whose inverse is exact to rounding.
+                assert!((e.contact.beta - beta).abs() < 1e-12, "{}", e.contact.beta);
             }
         }
     }
@@ -1233,7 +1240,7 @@ mod tests {
         assert_eq!(second.knots[n].right.phase, Phase::PreContact);
         let end = second.knots.last().unwrap();
         assert_eq!(end.right.phase, Phase::Contact);
-        assert_eq!(end.right.contact.beta, 0.0);
+        assert!(end.right.contact.beta.abs() < 1e-12);
         // The left hand held its contact throughout.
         let HandStart::Contact { beta } = side_starts()[0] else {
             unreachable!("side starts are contacts")
@@ -1243,7 +1250,8 @@ mod tests {
                 .knots
                 .iter()
                 .chain(&second.knots)
-                .all(|k| k.left.phase == Phase::Contact && k.left.contact.beta == beta)
+                .all(|k| k.left.phase == Phase::Contact
+                    && (k.left.contact.beta - beta).abs() < 1e-12)
         );
     }
 

@@ -44,6 +44,10 @@ pub struct HolmPrimitive {
     transcription: Transcription,
     task: Task,
     object: RigidObject,
+    /// Polar-angle bounds of each making-contact hand's landing set by [`Self::fix_contact`]
+    /// or [`Self::free_contact`], re-applied through the new object's contact coordinate
+    /// when the task changes.
+    landing: [Option<(f64, f64)>; 2],
 }
 
 impl HolmPrimitive {
@@ -54,6 +58,7 @@ impl HolmPrimitive {
             transcription,
             task: task.clone(),
             object: RigidObject::new(task.object.clone())?,
+            landing: [None; 2],
         })
     }
 
@@ -79,6 +84,11 @@ impl HolmPrimitive {
         self.transcription.apply(task)?;
         self.task = task.clone();
         self.object = object;
+        for hand in Hand::BOTH {
+            if let Some((lower, upper)) = self.landing[hand.index()] {
+                self.landing_bounds(hand, lower, upper)?;
+            }
+        }
         Ok(())
     }
 
@@ -111,11 +121,13 @@ impl HolmPrimitive {
                 reason: format!("[{lower}, {upper}] is not a finite range"),
             });
         }
+        let chart = &self.transcription.chart;
         self.transcription.composite.variables_mut().set_bounds(
-            &set_name("beta", hand),
-            vec![lower],
-            vec![upper],
+            &set_name("sigma", hand),
+            vec![chart.sigma(lower)],
+            vec![chart.sigma(upper)],
         )?;
+        self.landing[hand.index()] = Some((lower, upper));
         Ok(())
     }
 
@@ -226,7 +238,7 @@ impl HolmPrimitive {
                     .slice(&set_name("swing", hand), x)
                     .map(<[f64]>::to_vec)
                     .unwrap_or_default();
-                (slice(&set_name("beta", hand))?[0], swing)
+                (t.chart.beta(slice(&set_name("sigma", hand))?[0]), swing)
             };
             per_hand.push((pattern, wrench, beta, swing));
         }
@@ -394,12 +406,35 @@ mod tests {
     fn only_a_hand_that_makes_contact_can_have_its_landing_fixed() {
         let mut making = built(PrimitiveKind::CntSw2Cnt);
         making.fix_contact(Hand::Right, 1.25).unwrap();
-        let set = making.transcription.composite.variables().set("beta_right");
-        let set = set.unwrap();
-        assert_eq!((set.lower(), set.upper()), (&[1.25][..], &[1.25][..]));
+        // The bounds hold the contact coordinate of beta = 1.25, on every object.
+        let landing = |holm: &HolmPrimitive| {
+            let set = holm.transcription.composite.variables().set("sigma_right");
+            let set = set.unwrap();
+            let chart = &holm.transcription.chart;
+            (chart.beta(set.lower()[0]), chart.beta(set.upper()[0]))
+        };
+        let (lower, upper) = landing(&making);
+        assert!((lower - 1.25).abs() < 1e-12 && (upper - 1.25).abs() < 1e-12);
+        let sphere_sigma = making
+            .transcription
+            .composite
+            .variables()
+            .set("sigma_right");
+        let sphere_sigma = sphere_sigma.unwrap().lower()[0];
+        let primitive = making.primitive();
+        making
+            .set_task(&crate::benchmark::task(&primitive, 1).unwrap())
+            .unwrap();
+        let (lower, upper) = landing(&making);
+        assert!((lower - 1.25).abs() < 1e-12 && (upper - 1.25).abs() < 1e-12);
+        let box_sigma = making
+            .transcription
+            .composite
+            .variables()
+            .set("sigma_right");
+        assert!((box_sigma.unwrap().lower()[0] - sphere_sigma).abs() > 1e-3);
         making.free_contact(Hand::Right, 1.0, 1.5).unwrap();
-        let set = making.transcription.composite.variables().set("beta_right");
-        assert_eq!(set.unwrap().upper(), &[1.5]);
+        assert!((landing(&making).1 - 1.5).abs() < 1e-12);
         assert!(making.free_contact(Hand::Right, 1.5, 1.0).is_err());
         // The holding hand's contact comes from the task.
         assert!(matches!(

@@ -10,6 +10,8 @@ use dcm_nlp::compose::LocalFunction;
 use nalgebra::SVector;
 use num_dual::DualNum;
 
+use crate::chart::ContactChart;
+
 /// Radial clearance `r - rho(beta)` (the polar stand-in for the signed distance `d` of
 /// eq. 20); arguments `[beta, r]`, bounded below by a small positive margin.
 #[derive(Debug, Clone)]
@@ -26,15 +28,15 @@ impl LocalFunction<2, 1> for Clearance {
 
 /// The trapezoidal step between the contact location `(beta_c, rho(beta_c))`, where the hand
 /// is at rest relative to the object (eq. 17), and a swing knot `(beta, r, betad, rd)`.
-/// Arguments `[beta_c, beta, r, betad, rd, T_p]`.
+/// Arguments `[sigma_c, beta, r, betad, rd, T_p]`, `beta_c = B(sigma_c)` (see [`ContactChart`]).
 ///
 /// Lift-off (contact knot first): `beta - beta_c - h/2 betad`, `r - rho(beta_c) - h/2 rd`.
 /// Landing (swing knot first, onto the pre-contact knot): `beta_c - beta - h/2 betad`,
 /// `rho(beta_c) - r - h/2 rd`.
 #[derive(Debug, Clone)]
 pub struct ContactTransition {
-    /// The object's outline.
-    pub outline: Arc<Outline>,
+    /// The object's outline and contact coordinate.
+    pub chart: Arc<ContactChart>,
     /// Intervals per phase `n`.
     pub intervals: usize,
     /// True for landing, false for lift-off.
@@ -44,11 +46,12 @@ pub struct ContactTransition {
 impl LocalFunction<6, 2> for ContactTransition {
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, z: &SVector<D, 6>) -> SVector<D, 2> {
         let half_step = z[5] * (0.5 / self.intervals as f64);
-        let surface_r = self.outline.rho(z[0]);
+        let beta_c = self.chart.beta(z[0]);
+        let surface_r = self.chart.outline().rho(beta_c);
         let (d_beta, d_r) = if self.landing {
-            (z[0] - z[1], surface_r - z[2])
+            (beta_c - z[1], surface_r - z[2])
         } else {
-            (z[1] - z[0], z[2] - surface_r)
+            (z[1] - beta_c, z[2] - surface_r)
         };
         SVector::from([d_beta - half_step * z[3], d_r - half_step * z[4]])
     }

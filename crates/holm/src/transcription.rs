@@ -6,8 +6,10 @@
 //!
 //! Variable sets (knots `i = 0..=2n`): `pose` and `vel` (3 per knot), `T` (one duration per
 //! phase), per hand `wrench_<hand>` (3 per knot; fixed at zero where the hand does not push),
-//! and for hands that use them `beta_<hand>` (the contact angle of the contact span),
-//! `force_<hand>` (cone coefficients `a1, a2 >= 0` per pushing knot) and `swing_<hand>`
+//! and for hands that use them `sigma_<hand>` (the contact coordinate of the contact span,
+//! polar angle `beta = B(sigma)`, see `chart`),
+//! `force_<hand>` (cone coefficients `a1, a2 >= 0` per pushing knot, in units of
+//! `contact::FORCE_UNIT`) and `swing_<hand>`
 //! (`beta, r, betad, rd` per swing knot).
 
 use std::f64::consts::TAU;
@@ -21,7 +23,8 @@ use dcm_nlp::compose::{
 };
 use nalgebra::SVector;
 
-use crate::contact::ConeWrench;
+use crate::chart::ContactChart;
+use crate::contact::{ConeWrench, FORCE_UNIT};
 use crate::cost::{ForceRegularization, GoalDistance, Increment, SwingIncrement};
 use crate::dynamics::{ObjectCollocation, TotalTime, Trapezoid};
 use crate::error::HolmError;
@@ -33,6 +36,17 @@ use crate::workspace::{SurfaceHandPosition, SwingHandPosition};
 /// Bound on contact and swing angles: two turns either way, far beyond any primitive's motion,
 /// only there so the angle cannot run away on a circle where every angle is equivalent.
 pub(crate) const ANGLE_BOUND: f64 = 2.0 * TAU;
+
+/// The seed of a free contact's polar angle, HOLM's only non-zero seed: the left hand starts on
+/// the left (beta = pi), the outer level's rule 1; with both contact angles at zero the hands
+/// coincide and cannot squeeze the object.
+pub(crate) fn contact_seed(hand: Hand) -> f64 {
+    if hand == Hand::Left {
+        std::f64::consts::PI
+    } else {
+        0.0
+    }
+}
 
 /// Names of the variable sets of one hand.
 pub(crate) fn set_name(kind: &str, hand: Hand) -> String {
@@ -63,6 +77,8 @@ pub struct Transcription {
     hands: [HandHandles; 2],
     /// Names of every constraint set, for reporting the one violated most.
     pub(crate) constraint_names: Vec<String>,
+    /// The current object's outline and contact coordinate.
+    pub(crate) chart: Arc<ContactChart>,
 }
 
 /// A stage map over the named variable sets, with the crate's error.
@@ -134,7 +150,7 @@ pub(crate) fn add_cone_wrench(
     let m = stage_map(
         &[
             "pose",
-            &set_name("beta", hand),
+            &set_name("sigma", hand),
             &set_name("force", hand),
             &set_name("wrench", hand),
         ],
@@ -156,7 +172,7 @@ pub(crate) fn add_surface_workspace(
     stages: Stages<4>,
 ) -> Result<Constraint<SurfaceHandPosition, 4, 2>, HolmError> {
     let name = format!("workspace_contact_{}", hand.name());
-    let m = stage_map(&["pose", &set_name("beta", hand)], [0, 0, 0, 1], stages)?;
+    let m = stage_map(&["pose", &set_name("sigma", hand)], [0, 0, 0, 1], stages)?;
     names.push(name.clone());
     Ok(b.add_constraint(StageConstraints::new(
         name,
@@ -193,7 +209,7 @@ pub(crate) fn add_contact_transition(
     stages: Stages<6>,
 ) -> Result<Constraint<ContactTransition, 6, 2>, HolmError> {
     let m = stage_map(
-        &[&set_name("beta", hand), &set_name("swing", hand), "T"],
+        &[&set_name("sigma", hand), &set_name("swing", hand), "T"],
         [0, 1, 1, 1, 1, 2],
         stages,
     )?;
@@ -307,7 +323,9 @@ pub(crate) fn add_hand_costs(
     if pushing > 0 {
         b.add_cost(StageCost::new(
             format!("force_regularization_{}", hand.name()),
-            ForceRegularization { weight: w.force },
+            ForceRegularization {
+                weight: w.force * FORCE_UNIT * FORCE_UNIT,
+            },
             stage_map(
                 &[&set_name("force", hand)],
                 [0, 0],
@@ -447,6 +465,7 @@ impl Transcription {
         task.validate()?;
         let object = RigidObject::new(task.object.clone())?;
         let outline = Arc::new(object.outline().clone());
+        let chart = Arc::new(ContactChart::new(&outline)?);
         let layout = Layout {
             n: settings.intervals_per_phase,
         };
@@ -485,22 +504,14 @@ impl Transcription {
             if pattern == HandPattern::Idle {
                 continue;
             }
-            // The only non-zero seed: the left hand starts on the left (beta = pi), the outer
-            // level's rule 1; with both contact angles at zero the hands coincide and cannot
-            // squeeze the object.
-            let seed = if hand == Hand::Left {
-                std::f64::consts::PI
-            } else {
-                0.0
-            };
             b.add_variables(
-                VariableSet::new(set_name("beta", hand), 1)
+                VariableSet::new(set_name("sigma", hand), 1)
                     .with_uniform_bounds(-ANGLE_BOUND, ANGLE_BOUND)?
-                    .with_initial(vec![seed])?,
+                    .with_initial(vec![chart.sigma(contact_seed(hand))])?,
             )?;
             b.add_variables(
                 VariableSet::new(set_name("force", hand), 2 * pushing.len())
-                    .with_uniform_bounds(0.0, settings.max_cone_coefficient)?,
+                    .with_uniform_bounds(0.0, settings.max_cone_coefficient / FORCE_UNIT)?,
             )?;
             let swings = layout.knots_with(pattern, KnotRole::Swing).len();
             if swings > 0 {
@@ -570,7 +581,7 @@ impl Transcription {
                 .map(|(j, &i)| [3 * i + 2, 0, 2 * j, 2 * j + 1, 3 * i, 3 * i + 1, 3 * i + 2])
                 .collect();
             let cone = ConeWrench {
-                outline: outline.clone(),
+                chart: chart.clone(),
                 mu: task.object.friction,
             };
             handles.wrench = Some(add_cone_wrench(&mut b, &mut names, hand, cone, stages)?);
@@ -582,7 +593,7 @@ impl Transcription {
                 .map(|&i| [3 * i, 3 * i + 1, 3 * i + 2, 0])
                 .collect();
             let surface = SurfaceHandPosition {
-                outline: outline.clone(),
+                chart: chart.clone(),
             };
             handles.surface_workspace = Some(add_surface_workspace(
                 &mut b, &mut names, hand, surface, hand_box, stages,
@@ -618,7 +629,7 @@ impl Transcription {
                 (0, 1)
             };
             let transition = ContactTransition {
-                outline: outline.clone(),
+                chart: chart.clone(),
                 intervals: n,
                 landing,
             };
@@ -666,6 +677,7 @@ impl Transcription {
             goal_cost,
             hands,
             constraint_names: names,
+            chart,
         };
         transcription.apply(task)?;
         Ok(transcription)
@@ -705,6 +717,11 @@ impl Transcription {
         task.validate()?;
         let object = RigidObject::new(task.object.clone())?;
         let outline: Arc<Outline> = Arc::new(object.outline().clone());
+        let chart = if self.chart.outline() == object.outline() {
+            self.chart.clone()
+        } else {
+            Arc::new(ContactChart::new(&outline)?)
+        };
         let knots = self.layout.knots();
 
         for (c, handle) in self.velocity.iter().enumerate() {
@@ -742,11 +759,10 @@ impl Transcription {
                     HandPattern::ContactContact | HandPattern::ContactSwing,
                     HandStart::FreeContact,
                 ) => {
-                    self.composite.variables_mut().set_bounds(
-                        &set_name("beta", hand),
-                        vec![-ANGLE_BOUND],
-                        vec![ANGLE_BOUND],
-                    )?;
+                    let name = set_name("sigma", hand);
+                    let mut variables = self.composite.variables_mut();
+                    variables.set_bounds(&name, vec![-ANGLE_BOUND], vec![ANGLE_BOUND])?;
+                    variables.set_initial(&name, vec![chart.sigma(contact_seed(hand))])?;
                 }
                 (
                     HandPattern::ContactContact | HandPattern::ContactSwing,
@@ -755,11 +771,11 @@ impl Transcription {
                     if !(beta.is_finite() && beta.abs() < ANGLE_BOUND) {
                         return Err(mismatch(format!("{} hand start angle {beta}", hand.name())));
                     }
-                    self.composite.variables_mut().set_bounds(
-                        &set_name("beta", hand),
-                        vec![beta],
-                        vec![beta],
-                    )?;
+                    let sigma = chart.sigma(beta);
+                    let name = set_name("sigma", hand);
+                    let mut variables = self.composite.variables_mut();
+                    variables.set_bounds(&name, vec![sigma], vec![sigma])?;
+                    variables.set_initial(&name, vec![sigma])?;
                 }
                 (HandPattern::SwingContact, HandStart::Swing { contact }) => {
                     let fixed =
@@ -787,19 +803,20 @@ impl Transcription {
             let handles = &self.hands[hand.index()];
             if let Some(h) = handles.wrench {
                 let f = self.composite.constraint_mut(h)?.function_mut();
-                f.outline = outline.clone();
+                f.chart = chart.clone();
                 f.mu = task.object.friction;
             }
             if let Some(h) = handles.surface_workspace {
-                self.composite.constraint_mut(h)?.function_mut().outline = outline.clone();
+                self.composite.constraint_mut(h)?.function_mut().chart = chart.clone();
             }
             if let Some(h) = handles.transition {
-                self.composite.constraint_mut(h)?.function_mut().outline = outline.clone();
+                self.composite.constraint_mut(h)?.function_mut().chart = chart.clone();
             }
             if let Some(h) = handles.clearance {
                 self.composite.constraint_mut(h)?.function_mut().outline = outline.clone();
             }
         }
+        self.chart = chart;
         Ok(())
     }
 }

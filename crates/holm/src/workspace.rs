@@ -3,21 +3,24 @@
 
 use std::sync::Arc;
 
-use dcm_model::{Outline, rotate};
+use dcm_model::rotate;
 use dcm_nlp::compose::LocalFunction;
 use nalgebra::{SVector, Vector2};
 use num_dual::DualNum;
 
-/// World position of a hand on the surface; arguments `[x, z, phi, beta]`.
+use crate::chart::ContactChart;
+
+/// World position of a hand on the surface; arguments `[x, z, phi, sigma]` (`sigma` the
+/// contact coordinate of [`ContactChart`]).
 #[derive(Debug, Clone)]
 pub struct SurfaceHandPosition {
-    /// The object's outline.
-    pub outline: Arc<Outline>,
+    /// The object's outline and contact coordinate.
+    pub chart: Arc<ContactChart>,
 }
 
 impl LocalFunction<4, 2> for SurfaceHandPosition {
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, z: &SVector<D, 4>) -> SVector<D, 2> {
-        let p = rotate(z[2], self.outline.point(z[3]));
+        let p = rotate(z[2], self.chart.point(z[3]));
         SVector::from([z[0] + p.x, z[1] + p.y])
     }
 }

@@ -3,6 +3,9 @@
 //! order given and with one [`Factorization`], as IPOPT's iterations would run them.
 //!
 //! `cargo run --release -p dcm-kkt --example factor_files -- mat-ipopt_*.iajaa`
+//!
+//! With `FACTOR_REPEAT=k` it then times k more passes over the sequence, each with a fresh
+//! [`Factorization`] (as every IPOPT solve starts with one), and prints the median pass and the sum of each factorization's fastest time.
 
 use std::time::{Duration, Instant};
 
@@ -65,8 +68,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     println!(
-        "total {total:?} for {} factorizations and solves",
-        matrices.len()
+        "total {total:?} for {} factorizations and solves ({} replayed, {} fell back)",
+        matrices.len(),
+        factor.replays(),
+        factor.fallbacks()
     );
+    let repeat: usize = std::env::var("FACTOR_REPEAT").map_or(Ok(0), |v| v.parse())?;
+    if repeat > 0 {
+        // Per factorization the fastest of the passes: robust to other load on the machine.
+        let mut fastest = vec![Duration::MAX; matrices.len()];
+        let mut passes = Vec::with_capacity(repeat);
+        for _ in 0..repeat {
+            let mut factor = Factorization::new(&analysis);
+            let pass = Instant::now();
+            for ((_, _, _, a), best) in matrices.iter().zip(&mut fastest) {
+                let started = Instant::now();
+                // Singular matrices are part of IPOPT's sequences too.
+                let _ = factor.factor(&analysis, a);
+                *best = (*best).min(started.elapsed());
+            }
+            passes.push(pass.elapsed());
+        }
+        passes.sort();
+        let count = matrices.len() as u32;
+        println!(
+            "{repeat} passes: median {:?}, sum of fastest {:?} per factorization",
+            passes[repeat / 2] / count,
+            fastest.iter().sum::<Duration>() / count
+        );
+    }
     Ok(())
 }

@@ -40,7 +40,24 @@ impl BitMatrix {
     }
 
     pub(crate) fn count_row(&self, row: usize) -> usize {
-        self.row(row).iter().map(|w| w.count_ones() as usize).sum()
+        count_ones(self.row(row))
+    }
+
+    /// Set bits in the union of rows `a` and `b`.
+    pub(crate) fn count_union(&self, a: usize, b: usize) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("popcnt") {
+            // SAFETY: the processor has the popcnt instruction.
+            return unsafe { count_union_popcnt(self.row(a), self.row(b)) };
+        }
+        count_union_portable(self.row(a), self.row(b))
+    }
+
+    /// Makes `self` the empty `n x n` matrix, reusing its memory.
+    pub(crate) fn reset(&mut self, n: usize) {
+        self.words_per_row = n.div_ceil(64);
+        self.words.clear();
+        self.words.resize(self.words_per_row * n, 0);
     }
 
     /// Copies `other` (same size) into `self` without reallocating.
@@ -49,6 +66,43 @@ impl BitMatrix {
         self.words.clear();
         self.words.extend_from_slice(&other.words);
     }
+}
+
+/// Set bits in `words`, with the popcnt instruction where the processor has it: the default
+/// x86-64 target lacks it, and its portable replacement made the degree updates of minimum
+/// degree several times dearer.
+pub(crate) fn count_ones(words: &[u64]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("popcnt") {
+        // SAFETY: the processor has the popcnt instruction.
+        return unsafe { count_ones_popcnt(words) };
+    }
+    count_ones_portable(words)
+}
+
+#[inline(always)]
+fn count_ones_portable(words: &[u64]) -> usize {
+    words.iter().map(|w| w.count_ones() as usize).sum()
+}
+
+#[inline(always)]
+fn count_union_portable(a: &[u64], b: &[u64]) -> usize {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x | y).count_ones() as usize)
+        .sum()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "popcnt")]
+fn count_ones_popcnt(words: &[u64]) -> usize {
+    count_ones_portable(words)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "popcnt")]
+fn count_union_popcnt(a: &[u64], b: &[u64]) -> usize {
+    count_union_portable(a, b)
 }
 
 /// Appends the indices of the set bits of `bits` to `out`, in increasing order.
@@ -80,6 +134,10 @@ mod tests {
         push_ones(m.row(3), &mut ones);
         assert_eq!(ones, vec![0, 7, 129]);
         assert_eq!(m.count_row(3), 3);
+        assert_eq!(m.count_union(3, 5), 3);
+        m.set(5, 1);
+        assert_eq!(m.count_union(3, 5), 4);
+        assert_eq!(count_ones(m.row(5)), 2);
         assert_eq!(m.count_row(4), 0);
     }
 }

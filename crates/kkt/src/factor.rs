@@ -39,7 +39,7 @@ fn swap_symmetric(t: &mut [f64], m: usize, i: usize, j: usize) {
     }
 }
 
-/// Marks a 1x1 pivot in a replay plan.
+/// Marks a 1x1 pivot in a recorded step.
 const NO_PARTNER: usize = usize::MAX;
 
 /// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
@@ -82,6 +82,36 @@ enum Step {
     },
 }
 
+/// One sparse elimination step of a recorded factorization: its pivot, its 2x2 partner
+/// ([`NO_PARTNER`] for a 1x1 pivot) and the range of its column pattern in [`Symbolic::rows`].
+#[derive(Debug, Clone, Copy)]
+struct RecordedStep {
+    pivot: usize,
+    partner: usize,
+    start: usize,
+    end: usize,
+}
+
+/// The symbolic result of the last successful factorization, replayed by the next one without
+/// the elimination graph: IPOPT refactorizes one structure with slowly changing values, so the
+/// same pivots almost always pass Bunch-Kaufman's tests again, and their patterns are known.
+#[derive(Debug, Clone, Default)]
+struct Symbolic {
+    /// The graph of the structure it was recorded on (a replay on another is void).
+    structure: BitMatrix,
+    /// The sparse steps in elimination order.
+    steps: Vec<RecordedStep>,
+    /// Each step's column pattern (the active neighbours of its pivots), ascending.
+    rows: Vec<usize>,
+    /// The nodes left to the dense tail (those of the last step's pattern), empty if none.
+    tail: Vec<usize>,
+    /// The filled graph (the pattern of `L + L^T`): a superset of the active neighbours at
+    /// every step whose extra entries are still exact zeros, so the largest magnitude over
+    /// its active part is Bunch-Kaufman's column peak (ties to the lower row, as in
+    /// [`Factorization::column_peak`]).
+    filled: BitMatrix,
+}
+
 /// A reusable numeric factorization for matrices of one [`Analysis`].
 ///
 /// Work arrays are allocated once; each [`Factorization::factor`] clears only the entries the
@@ -95,6 +125,8 @@ pub struct Factorization {
     dirty: bool,
     graph: BitMatrix,
     eliminated: Vec<bool>,
+    /// The nodes not yet eliminated, as bits.
+    active: Vec<u64>,
     /// Current degree of every node in the elimination graph.
     degree: Vec<usize>,
     /// Failed the 1x1 tests since its column last changed.
@@ -109,10 +141,6 @@ pub struct Factorization {
     singles: Buckets,
     /// Failed nodes with a proposed 2x2 pivot, by that pivot's fill.
     pairs: Buckets,
-    /// The pivots of the last successful factorization, `(p, NO_PARTNER)` for 1x1 ones:
-    /// replayed first by the next one (IPOPT refactorizes one structure with slowly changing
-    /// values, so the previous choice almost always passes the stability tests again).
-    plan: Vec<(usize, usize)>,
     /// True while pivots are chosen dynamically (the queues are maintained).
     dynamic: bool,
     /// Nodes eliminated so far in this factorization.
@@ -133,6 +161,14 @@ pub struct Factorization {
     words: Vec<u64>,
     column: Vec<f64>,
     column2: Vec<f64>,
+    /// The last successful factorization's symbolic result, if any.
+    symbolic: Option<Symbolic>,
+    /// Steps before the dense tail in this factorization (all of them if it had none).
+    sparse_steps: usize,
+    /// Factorizations that replayed `symbolic` to the end, and those that fell back to the
+    /// dynamic choice because a replayed pivot failed.
+    replays: usize,
+    fallbacks: usize,
 }
 
 impl Factorization {
@@ -147,13 +183,13 @@ impl Factorization {
             dirty: false,
             graph: analysis.adjacency().clone(),
             eliminated: vec![false; n],
+            active: vec![0; n.div_ceil(64)],
             degree: vec![0; n],
             failed: vec![false; n],
             column_max: vec![(f64::NAN, usize::MAX); n],
             two_by_two: vec![None; n],
             singles: Buckets::new(n, n),
             pairs: Buckets::new(n, n),
-            plan: Vec::new(),
             dynamic: false,
             done: 0,
             complete: false,
@@ -170,6 +206,10 @@ impl Factorization {
             words: Vec::new(),
             column: Vec::with_capacity(n),
             column2: Vec::with_capacity(n),
+            symbolic: None,
+            sparse_steps: 0,
+            replays: 0,
+            fallbacks: 0,
         }
     }
 
@@ -220,14 +260,21 @@ impl Factorization {
             .count()
     }
 
+    /// Where entry (i, j) = (j, i) lives in `dense`: in the row of the larger index.
+    #[inline]
+    fn index(&self, i: usize, j: usize) -> usize {
+        i.max(j) * self.n + i.min(j)
+    }
+
     #[inline]
     fn at(&self, i: usize, j: usize) -> f64 {
-        self.dense[i.max(j) * self.n + i.min(j)]
+        self.dense[self.index(i, j)]
     }
 
     /// Zeroes entry (i, j) = (j, i).
     fn zero(&mut self, i: usize, j: usize) {
-        self.dense[i.max(j) * self.n + i.min(j)] = 0.0;
+        let k = self.index(i, j);
+        self.dense[k] = 0.0;
     }
 
     /// Factorizes the matrix whose entries (in the order of `analysis`) are `values`.
@@ -246,32 +293,212 @@ impl Factorization {
         }
         self.inertia = None;
         self.clear();
-        self.row_scale.fill(0.0);
-        for (&(hi, lo), &v) in analysis.normalized_entries().iter().zip(values) {
-            let (hi, lo) = (hi as usize, lo as usize);
-            self.dense[hi * self.n + lo] += v;
-            self.row_scale[hi] = self.row_scale[hi].max(v.abs());
-            self.row_scale[lo] = self.row_scale[lo].max(v.abs());
-        }
-        self.graph.copy_from(analysis.adjacency());
-        self.eliminated.fill(false);
-        let result = self.eliminate_all();
-        match &result {
-            Ok(_) => {
-                self.plan.clear();
-                self.plan.extend(self.steps.iter().map(|step| match *step {
-                    Step::One { node, .. } => (node, NO_PARTNER),
-                    Step::Two { first, second, .. } => (first, second),
-                }));
-            }
-            Err(_) => {
-                self.dirty = true;
-                self.steps.clear();
-            }
+        self.scatter(analysis, values);
+        let result = self.eliminate_all(analysis);
+        if result.is_err() {
+            self.dirty = true;
+            self.steps.clear();
         }
         let inertia = result?;
         self.inertia = Some(inertia);
         Ok(inertia)
+    }
+
+    /// Factorizations that replayed the previous one's pivots and patterns to the end.
+    pub fn replays(&self) -> usize {
+        self.replays
+    }
+
+    /// Factorizations whose replay met a pivot that failed Bunch-Kaufman's tests (or was
+    /// zero) and that chose their pivots dynamically instead.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+
+    /// Writes `values` into the (zeroed) dense array and their row scales; marks every node
+    /// active.
+    fn scatter(&mut self, analysis: &Analysis, values: &[f64]) {
+        self.row_scale.fill(0.0);
+        for (&(hi, lo), &v) in analysis.normalized_entries().iter().zip(values) {
+            let (hi, lo) = (hi as usize, lo as usize);
+            let k = self.index(hi, lo);
+            self.dense[k] += v;
+            self.row_scale[hi] = self.row_scale[hi].max(v.abs());
+            self.row_scale[lo] = self.row_scale[lo].max(v.abs());
+        }
+        self.eliminated.fill(false);
+        self.active.fill(u64::MAX);
+    }
+
+    /// Records the sparse steps' pivots and patterns, the dense tail's nodes and the filled
+    /// graph of the successful factorization.
+    fn record_symbolic(&mut self, analysis: &Analysis) {
+        let mut symbolic = self.symbolic.take().unwrap_or_default();
+        symbolic.structure.copy_from(analysis.adjacency());
+        symbolic.steps.clear();
+        let mut rows_end = 0;
+        let sparse = self.sparse_steps.min(self.steps.len());
+        for step in &self.steps[..sparse] {
+            let (pivot, partner, start, end) = match *step {
+                Step::One {
+                    node, start, end, ..
+                } => (node, NO_PARTNER, start, end),
+                Step::Two {
+                    first,
+                    second,
+                    start,
+                    end,
+                    ..
+                } => (first, second, start, end),
+            };
+            symbolic.steps.push(RecordedStep {
+                pivot,
+                partner,
+                start,
+                end,
+            });
+            rows_end = end;
+        }
+        symbolic.rows.clear();
+        symbolic.rows.extend_from_slice(&self.rows[..rows_end]);
+        symbolic.tail.clear();
+        if sparse < self.steps.len() {
+            let last = symbolic.steps.last().map_or(0..0, |s| s.start..s.end);
+            symbolic.tail.extend_from_slice(&symbolic.rows[last]);
+        }
+        // The filled graph: each step's pivots with their pattern (and with each other), and
+        // the tail's clique.
+        let filled = &mut symbolic.filled;
+        filled.reset(self.n);
+        for step in &symbolic.steps {
+            for &i in &symbolic.rows[step.start..step.end] {
+                filled.set(step.pivot, i);
+                filled.set(i, step.pivot);
+                if step.partner != NO_PARTNER {
+                    filled.set(step.partner, i);
+                    filled.set(i, step.partner);
+                }
+            }
+            if step.partner != NO_PARTNER {
+                filled.set(step.pivot, step.partner);
+                filled.set(step.partner, step.pivot);
+            }
+        }
+        for &i in &symbolic.tail {
+            for &j in &symbolic.tail {
+                filled.set(i, j);
+            }
+            filled.clear(i, i);
+        }
+        self.symbolic = Some(symbolic);
+    }
+
+    /// Factorizes the scattered values with the recorded pivots and patterns, checking every
+    /// pivot with Bunch-Kaufman's rules as the dynamic choice would; false when one fails,
+    /// with the steps before it done.
+    fn replay(&mut self, symbolic: &Symbolic, inertia: &mut Inertia) -> Result<bool, KktError> {
+        for step in &symbolic.steps {
+            let accepted = match self.replay_bunch_kaufman(step.pivot, symbolic) {
+                Ok(Choice::One(q)) => step.partner == NO_PARTNER && q == step.pivot,
+                Ok(Choice::Two(a, b)) => a == step.pivot && b == step.partner,
+                Err(_) => false,
+            };
+            if !accepted {
+                return Ok(false);
+            }
+            self.neighbours.clear();
+            self.neighbours
+                .extend_from_slice(&symbolic.rows[step.start..step.end]);
+            if step.partner == NO_PARTNER {
+                self.update_one(step.pivot, inertia);
+                self.done += 1;
+            } else {
+                self.update_two(step.pivot, step.partner, inertia);
+                self.done += 2;
+            }
+            for &i in &self.neighbours {
+                self.column_max[i].0 = f64::NAN;
+            }
+        }
+        if !symbolic.tail.is_empty() {
+            self.neighbours.clear();
+            self.neighbours.extend_from_slice(&symbolic.tail);
+            self.factor_dense_tail(inertia)?;
+        }
+        Ok(true)
+    }
+
+    /// Brings the elimination graph to the state after the steps done so far (a replay that
+    /// stopped), as the dynamic eliminations would have left it.
+    fn rebuild_graph(&mut self, analysis: &Analysis) {
+        self.graph.copy_from(analysis.adjacency());
+        for s in 0..self.steps.len() {
+            match self.steps[s] {
+                Step::One {
+                    node, start, end, ..
+                } => {
+                    eliminate(
+                        &mut self.graph,
+                        node,
+                        &self.rows[start..end],
+                        &mut self.words,
+                    );
+                }
+                Step::Two { first, second, .. } => {
+                    self.pattern_two(first, second);
+                    self.merge_two(first, second);
+                }
+            }
+        }
+    }
+
+    /// [`Self::bunch_kaufman`] with the column peaks taken over the filled graph's active
+    /// part instead of the elimination graph.
+    fn replay_bunch_kaufman(&mut self, p: usize, symbolic: &Symbolic) -> Result<Choice, KktError> {
+        let (lambda, r) = self.filled_peak(p, symbolic);
+        self.bunch_kaufman_rules(p, lambda, r, |s| s.filled_peak(r, symbolic).0)
+    }
+
+    /// Column `q`'s largest magnitude over its active neighbours in the filled graph, and
+    /// its row; cached in `column_max` like [`Self::column_peak`], so that a dynamic choice
+    /// taking over finds the same cache.
+    fn filled_peak(&mut self, q: usize, symbolic: &Symbolic) -> (f64, usize) {
+        let cached = self.column_max[q];
+        if !cached.0.is_nan() {
+            return cached;
+        }
+        let active = symbolic
+            .filled
+            .row(q)
+            .iter()
+            .zip(&self.active)
+            .map(|(f, a)| f & a);
+        let (peak, row) = self.peak_over(q, active);
+        self.column_max[q] = (peak, row);
+        (peak, row)
+    }
+
+    /// The largest magnitude in column `q` over the rows given as set bits (word by word),
+    /// and its row: the lowest of equal ones, `usize::MAX` if all are zero.
+    #[inline(always)]
+    fn peak_over(&self, q: usize, words: impl Iterator<Item = u64>) -> (f64, usize) {
+        let n = self.n;
+        let (mut peak, mut row) = (0.0_f64, usize::MAX);
+        for (w, word) in words.enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let i = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                // Entry (q, i) is in the row of the larger index.
+                let k = if i < q { q * n + i } else { i * n + q };
+                let v = self.dense[k].abs();
+                if v > peak {
+                    peak = v;
+                    row = i;
+                }
+            }
+        }
+        (peak, row)
     }
 
     /// Zeroes what the previous factorization left in the dense array.
@@ -318,43 +545,35 @@ impl Factorization {
     /// degree that has not failed Bunch-Kaufman's 1x1 tests since its column last changed, or
     /// a remembered 2x2 pivot if that creates less fill. A failed node is retried once an
     /// elimination touches it; every pivot is re-checked with fresh values before use.
-    fn eliminate_all(&mut self) -> Result<Inertia, KktError> {
+    ///
+    /// The previous factorization's steps are replayed first, while they pass the tests
+    /// (IPOPT refactorizes one structure with slowly changing values); the dynamic choice
+    /// takes over from the first one that fails.
+    fn eliminate_all(&mut self, analysis: &Analysis) -> Result<Inertia, KktError> {
         let n = self.n;
         let mut inertia = Inertia::default();
-        let mut remaining = n;
         self.column_max.fill((f64::NAN, usize::MAX));
         self.dynamic = false;
         self.done = 0;
         self.complete = false;
-        let plan = std::mem::take(&mut self.plan);
-        for &(p, r) in &plan {
-            // The plan is followed while Bunch-Kaufman's rules, on the current values, pick
-            // the same pivot again.
-            if self.eliminated[p] || (r != NO_PARTNER && self.eliminated[r]) {
-                break;
+        self.sparse_steps = usize::MAX;
+        if let Some(symbolic) = self
+            .symbolic
+            .take()
+            .filter(|s| s.structure == *analysis.adjacency())
+        {
+            let replayed = self.replay(&symbolic, &mut inertia);
+            self.symbolic = Some(symbolic);
+            if replayed? {
+                self.replays += 1;
+                return Ok(inertia);
             }
-            let accepted = match self.bunch_kaufman(p) {
-                Ok(Choice::One(q)) => r == NO_PARTNER && q == p,
-                Ok(Choice::Two(a, b)) => a == p && b == r,
-                Err(_) => false,
-            };
-            if !accepted {
-                break;
-            }
-            remaining -= if r == NO_PARTNER {
-                self.eliminate_one(p, &mut inertia)
-            } else {
-                self.eliminate_two(p, r, &mut inertia)
-            };
-            if self.complete {
-                break;
-            }
+            self.fallbacks += 1;
+            self.rebuild_graph(analysis);
+        } else {
+            self.graph.copy_from(analysis.adjacency());
         }
-        self.plan = plan;
-        if self.complete {
-            self.factor_dense_tail(&mut inertia)?;
-            return Ok(inertia);
-        }
+        let mut remaining = n - self.done;
         self.dynamic = true;
         self.failed.fill(false);
         self.two_by_two.fill(None);
@@ -408,6 +627,7 @@ impl Factorization {
                 break;
             }
         }
+        self.record_symbolic(analysis);
         Ok(inertia)
     }
 
@@ -422,21 +642,26 @@ impl Factorization {
 
     /// Active neighbours of the pair `p`, `r` besides themselves.
     fn union_degree(&self, p: usize, r: usize) -> usize {
-        let both: usize = self
-            .graph
-            .row(p)
-            .iter()
-            .zip(self.graph.row(r))
-            .map(|(a, b)| (a | b).count_ones() as usize)
-            .sum();
-        both.saturating_sub(2)
+        self.graph.count_union(p, r).saturating_sub(2)
     }
 
     /// Bunch-Kaufman's pivot for candidate `p`, with the 1x1 test relaxed to the pivot
     /// threshold; an error if `p`'s diagonal and coupling are both zero.
     fn bunch_kaufman(&mut self, p: usize) -> Result<Choice, KktError> {
-        let step = self.steps.len();
         let (lambda, r) = self.column_peak(p);
+        self.bunch_kaufman_rules(p, lambda, r, |s| s.column_peak(r).0)
+    }
+
+    /// Bunch-Kaufman's rules for candidate `p` whose column peak is `lambda` in row `r`;
+    /// `sigma` gives the peak of column `r`, asked only when the 1x1 tests need it.
+    fn bunch_kaufman_rules(
+        &mut self,
+        p: usize,
+        lambda: f64,
+        r: usize,
+        sigma: impl FnOnce(&mut Self) -> f64,
+    ) -> Result<Choice, KktError> {
+        let step = self.steps.len();
         let app = self.at(p, p).abs();
         let tolerance = ZERO_PIVOT_RELATIVE * self.row_scale[p];
         if lambda <= tolerance {
@@ -448,7 +673,7 @@ impl Factorization {
         if app >= self.pivot_threshold * lambda {
             return Ok(Choice::One(p));
         }
-        let (sigma, _) = self.column_peak(r);
+        let sigma = sigma(self);
         Ok(if app * sigma >= BUNCH_KAUFMAN_ALPHA * lambda * lambda {
             Choice::One(p)
         } else if self.at(r, r).abs() >= BUNCH_KAUFMAN_ALPHA * sigma {
@@ -465,26 +690,7 @@ impl Factorization {
         if !cached.0.is_nan() {
             return cached;
         }
-        let n = self.n;
-        let (mut peak, mut row) = (0.0_f64, usize::MAX);
-        // Neighbours below q are in q's stored row, those above in its stored column.
-        let stored_row = &self.dense[q * n..q * n + q];
-        for (w, &word) in self.graph.row(q).iter().enumerate() {
-            let mut bits = word;
-            while bits != 0 {
-                let i = w * 64 + bits.trailing_zeros() as usize;
-                let v = if i < q {
-                    stored_row[i].abs()
-                } else {
-                    self.dense[i * n + q].abs()
-                };
-                if v > peak {
-                    peak = v;
-                    row = i;
-                }
-                bits &= bits - 1;
-            }
-        }
+        let (peak, row) = self.peak_over(q, self.graph.row(q).iter().copied());
         self.column_max[q] = (peak, row);
         (peak, row)
     }
@@ -511,9 +717,19 @@ impl Factorization {
 
     /// Eliminates `q` with a 1x1 pivot; returns 1.
     fn eliminate_one(&mut self, q: usize, inertia: &mut Inertia) -> usize {
-        let n = self.n;
         self.neighbours.clear();
         push_ones(self.graph.row(q), &mut self.neighbours);
+        self.update_one(q, inertia);
+        eliminate(&mut self.graph, q, &self.neighbours, &mut self.words);
+        self.touch_neighbours(q);
+        self.note_elimination(1);
+        1
+    }
+
+    /// The numeric part of a 1x1 elimination of `q` whose active neighbours are
+    /// `self.neighbours` (ascending): the column of `L`, the Schur update and the step.
+    fn update_one(&mut self, q: usize, inertia: &mut Inertia) {
+        let n = self.n;
         let d = self.at(q, q);
         if d > 0.0 {
             inertia.positive += 1;
@@ -522,15 +738,10 @@ impl Factorization {
         }
         let inverse = 1.0 / d;
         let start = self.rows.len();
-        self.column.clear();
-        for k in 0..self.neighbours.len() {
-            let i = self.neighbours[k];
-            let c = self.at(q, i);
-            self.column.push(c);
-            self.rows.push(i);
-            self.first.push(c * inverse);
-            self.second.push(0.0);
-        }
+        self.gather(q);
+        self.rows.extend_from_slice(&self.neighbours);
+        self.first.extend(self.column.iter().map(|&c| c * inverse));
+        self.second.resize(self.rows.len(), 0.0);
         let ls = &self.first[start..];
         for (a, &ia) in self.neighbours.iter().enumerate() {
             let la = ls[a];
@@ -540,26 +751,48 @@ impl Factorization {
             // Neighbours are sorted: the first a + 1 are the row's lower-triangle part.
             let row = &mut self.dense[ia * n..ia * n + ia + 1];
             for (&ib, &c) in self.neighbours[..=a].iter().zip(&self.column) {
-                row[ib] -= la * c;
+                // SAFETY: the neighbours are ascending, so ib <= ia < row.len().
+                unsafe { *row.get_unchecked_mut(ib) -= la * c };
             }
         }
-        eliminate(&mut self.graph, q, &self.neighbours, &mut self.words);
         self.eliminated[q] = true;
+        self.active[q / 64] &= !(1 << (q % 64));
         self.steps.push(Step::One {
             node: q,
             inverse,
             start,
             end: self.rows.len(),
         });
-        self.touch_neighbours(q);
-        self.note_elimination(1);
-        1
+    }
+
+    /// Reads column `q` at `self.neighbours` into `self.column`.
+    fn gather(&mut self, q: usize) {
+        let n = self.n;
+        self.column.clear();
+        for &i in &self.neighbours {
+            self.column
+                .push(self.dense[if i > q { i * n + q } else { q * n + i }]);
+        }
     }
 
     /// Eliminates `p` and `r` together with the 2x2 pivot `[a_pp, a_pr; a_pr, a_rr]`;
     /// returns 2.
     fn eliminate_two(&mut self, p: usize, r: usize, inertia: &mut Inertia) -> usize {
-        let n = self.n;
+        self.pattern_two(p, r);
+        self.update_two(p, r, inertia);
+        self.merge_two(p, r);
+        if self.dynamic {
+            self.singles.remove(r);
+            self.pairs.remove(r);
+        }
+        self.touch_neighbours(p);
+        self.note_elimination(2);
+        2
+    }
+
+    /// The active neighbours of `p` and `r` besides themselves, as bits in `self.words` and
+    /// listed in `self.neighbours`.
+    fn pattern_two(&mut self, p: usize, r: usize) {
         self.words.clear();
         self.words.extend_from_slice(self.graph.row(p));
         for (w, &o) in self.words.iter_mut().zip(self.graph.row(r)) {
@@ -569,20 +802,34 @@ impl Factorization {
         self.words[r / 64] &= !(1 << (r % 64));
         self.neighbours.clear();
         push_ones(&self.words, &mut self.neighbours);
+    }
 
+    /// Removes `p` and `r` (whose neighbours [`Self::pattern_two`] listed) from the graph and
+    /// makes their neighbours a clique.
+    fn merge_two(&mut self, p: usize, r: usize) {
+        for &i in &self.neighbours {
+            self.graph.or_row(i, &self.words);
+            self.graph.clear(i, i);
+            self.graph.clear(i, p);
+            self.graph.clear(i, r);
+        }
+    }
+
+    /// The numeric part of a 2x2 elimination of `p`, `r` whose other active neighbours are
+    /// `self.neighbours` (ascending): the columns of `L`, the Schur update and the step.
+    fn update_two(&mut self, p: usize, r: usize, inertia: &mut Inertia) {
+        let n = self.n;
         let (a, b, c) = (self.at(p, p), self.at(p, r), self.at(r, r));
         let det = a * c - b * b;
         count_two(inertia, a, c, det);
         let inverse = [c / det, -b / det, a / det];
         let start = self.rows.len();
-        self.column.clear();
-        self.column2.clear();
-        for k in 0..self.neighbours.len() {
-            let i = self.neighbours[k];
-            let (c1, c2) = (self.at(p, i), self.at(r, i));
-            self.column.push(c1);
-            self.column2.push(c2);
-            self.rows.push(i);
+        self.gather(p);
+        std::mem::swap(&mut self.column, &mut self.column2);
+        self.gather(r);
+        std::mem::swap(&mut self.column, &mut self.column2);
+        self.rows.extend_from_slice(&self.neighbours);
+        for (&c1, &c2) in self.column.iter().zip(&self.column2) {
             self.first.push(c1 * inverse[0] + c2 * inverse[1]);
             self.second.push(c1 * inverse[1] + c2 * inverse[2]);
         }
@@ -590,18 +837,19 @@ impl Factorization {
         for (k, &ia) in self.neighbours.iter().enumerate() {
             let (la1, la2) = (l1[k], l2[k]);
             let row = &mut self.dense[ia * n..ia * n + ia + 1];
-            for (m, &ib) in self.neighbours[..=k].iter().enumerate() {
-                row[ib] -= la1 * self.column[m] + la2 * self.column2[m];
+            for ((&ib, &c1), &c2) in self.neighbours[..=k]
+                .iter()
+                .zip(&self.column)
+                .zip(&self.column2)
+            {
+                // SAFETY: the neighbours are ascending, so ib <= ia < row.len().
+                unsafe { *row.get_unchecked_mut(ib) -= la1 * c1 + la2 * c2 };
             }
-        }
-        for &i in &self.neighbours {
-            self.graph.or_row(i, &self.words);
-            self.graph.clear(i, i);
-            self.graph.clear(i, p);
-            self.graph.clear(i, r);
         }
         self.eliminated[p] = true;
         self.eliminated[r] = true;
+        self.active[p / 64] &= !(1 << (p % 64));
+        self.active[r / 64] &= !(1 << (r % 64));
         self.steps.push(Step::Two {
             first: p,
             second: r,
@@ -609,13 +857,6 @@ impl Factorization {
             start,
             end: self.rows.len(),
         });
-        if self.dynamic {
-            self.singles.remove(r);
-            self.pairs.remove(r);
-        }
-        self.touch_neighbours(p);
-        self.note_elimination(2);
-        2
     }
 
     /// Counts eliminated nodes; when the last pivot was coupled to every remaining node, its
@@ -633,6 +874,7 @@ impl Factorization {
     /// Bunch-Kaufman pivoting on a contiguous copy, and records the steps like sparse ones.
     fn factor_dense_tail(&mut self, inertia: &mut Inertia) -> Result<(), KktError> {
         let n = self.n;
+        self.sparse_steps = self.steps.len();
         self.tail_nodes.clear();
         self.tail_nodes.extend_from_slice(&self.neighbours);
         let m = self.tail_nodes.len();
@@ -640,7 +882,7 @@ impl Factorization {
         self.tail.resize(m * m, 0.0);
         for (a, &i) in self.tail_nodes.iter().enumerate() {
             for (b, &j) in self.tail_nodes.iter().enumerate() {
-                self.tail[a * m + b] = self.dense[i.max(j) * n + i.min(j)];
+                self.tail[a * m + b] = self.at(i, j);
             }
         }
         let t = &mut self.tail;

@@ -7,8 +7,10 @@
 //! ([`Analysis`]); each numeric factorization ([`Factorization`]) picks its pivots by minimum
 //! degree among those that pass Bunch-Kaufman's 1x1/2x2 stability tests (a static order
 //! cannot work: the zero constraint block needs pivots that depend on the values), first
-//! replaying the previous factorization's pivot sequence while it stays stable, and switches
-//! to a dense Bunch-Kaufman once the remaining nodes form a clique. The inertia is that of the
+//! replaying the previous factorization's pivots while they stay stable (with their recorded
+//! column patterns, so without the elimination graph's bookkeeping; the dynamic choice takes
+//! over, with identical results, at the first pivot that fails), and switches to a dense
+//! Bunch-Kaufman once the remaining nodes form a clique. The inertia is that of the
 //! block-diagonal `D` (Sylvester's law), exact whenever no pivot is zero; a zero pivot reports
 //! the matrix singular, which IPOPT answers by regularizing.
 //!

@@ -186,7 +186,15 @@ fn singular_matrices_are_reported_and_the_next_factorization_is_clean() {
         Err(KktError::Singular(_))
     ));
     assert!(factor.solve(&mut vec![0.0; matrix.n]).is_err());
-    matrix.values = good;
+    let singular = std::mem::replace(&mut matrix.values, good.clone());
+    let inertia = factor.factor(&analysis, &matrix.values).unwrap();
+    assert_eq!(inertia, reference_inertia(&matrix.dense()));
+    // The same zero row on the replay path, then the good values again.
+    assert!(matches!(
+        factor.factor(&analysis, &singular),
+        Err(KktError::Singular(_))
+    ));
+    assert_eq!(factor.fallbacks(), 1);
     let inertia = factor.factor(&analysis, &matrix.values).unwrap();
     assert_eq!(inertia, reference_inertia(&matrix.dense()));
     // Refactorize with other values on the same structure: leftovers would show in x.
@@ -356,4 +364,127 @@ unsafe fn call(
         );
     }
     error
+}
+
+/// Factorizes `values` on `analysis` with `factor` and checks the inertia against the
+/// eigenvalues and the solution of a random right-hand side by its residual; the solution.
+fn check_values(
+    factor: &mut Factorization,
+    analysis: &Analysis,
+    matrix: &Sparse,
+    rng: &mut Lcg,
+) -> Vec<f64> {
+    let inertia = factor.factor(analysis, &matrix.values).unwrap();
+    let dense = matrix.dense();
+    assert_eq!(inertia, reference_inertia(&dense));
+    let b: Vec<f64> = (0..matrix.n).map(|_| rng.next()).collect();
+    let mut x = b.clone();
+    factor.solve(&mut x).unwrap();
+    let residual = relative_residual(&dense, &x, &b);
+    assert!(residual < 1e-12, "relative residual {residual:e}");
+    x
+}
+
+/// The second factorization of the same values replays the first one's pivots and patterns:
+/// it must give the very same factor (bit for bit: the same arithmetic in the same order),
+/// and after a small value change the replay must still be exact.
+#[test]
+fn refactorizations_replay_the_recorded_pivots_exactly() {
+    let mut rng = Lcg(23);
+    for (nx, m, shift) in [(60, 30, 0.0), (90, 45, -0.5), (80, 40, 0.5)] {
+        let mut matrix = kkt(nx, m, shift, 0.0, &mut rng);
+        let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+        let mut factor = Factorization::new(&analysis);
+        let b: Vec<f64> = (0..matrix.n).map(|_| rng.next()).collect();
+        let mut solutions = Vec::new();
+        for _ in 0..2 {
+            factor.factor(&analysis, &matrix.values).unwrap();
+            let mut x = b.clone();
+            factor.solve(&mut x).unwrap();
+            solutions.push(x);
+        }
+        assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+        assert_eq!(solutions[0], solutions[1]);
+        // IPOPT's next iterate: every value moves by a fraction of a percent.
+        for v in &mut matrix.values {
+            *v *= 1.0 + 1e-3 * rng.next();
+        }
+        check_values(&mut factor, &analysis, &matrix, &mut rng);
+        assert_eq!((factor.replays(), factor.fallbacks()), (2, 0));
+    }
+}
+
+/// Zeroing the diagonal of W makes the recorded 1x1 pivots of the primal nodes fail
+/// Bunch-Kaufman's tests: the factorization falls back to the dynamic choice and must still
+/// find the inertia and solve; its result is recorded and replayed next.
+#[test]
+fn an_unstable_replayed_pivot_falls_back_to_the_dynamic_choice() {
+    let mut rng = Lcg(29);
+    let mut matrix = kkt(60, 30, 3.0, 0.0, &mut rng);
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (0, 0));
+    assert_eq!(factor.two_by_two_pivots(), 0);
+    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+        if i == j && i < 60 {
+            matrix.values[k] = 0.0;
+        }
+    }
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (0, 1));
+    assert!(factor.two_by_two_pivots() > 0);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (1, 1));
+}
+
+/// A replay through the dense tail: the tail's nodes are recorded and refactorized with the
+/// dense code's own pivoting.
+#[test]
+fn replays_redo_the_dense_tail() {
+    let mut rng = Lcg(31);
+    let n = 30;
+    let mut entries = Vec::new();
+    let mut values = Vec::new();
+    for i in 0..n {
+        for j in i..n {
+            entries.push((i, j));
+            values.push(if i == j { 5.0 + rng.next() } else { rng.next() });
+        }
+    }
+    let mut matrix = Sparse { n, entries, values };
+    let analysis = Analysis::new(n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    // Now indefinite: the tail needs its 2x2 and swapped pivots; the one sparse pivot
+    // (diagonal >= 4, couplings <= 10) still passes the threshold test.
+    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+        if i != j {
+            matrix.values[k] *= 10.0;
+        }
+    }
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert!(factor.two_by_two_pivots() > 0);
+    assert_eq!(
+        factor.factor_entries() + factor.two_by_two_pivots(),
+        n * (n - 1) / 2
+    );
+    assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+}
+
+/// A recorded factorization belongs to its structure: another structure of the same
+/// dimension is factorized afresh, not replayed.
+#[test]
+fn another_structure_of_the_same_dimension_is_not_replayed() {
+    let mut rng = Lcg(37);
+    let first = kkt(50, 25, 0.0, 0.0, &mut rng);
+    let second = kkt(50, 25, 0.0, 0.0, &mut rng);
+    assert_ne!(first.entries, second.entries);
+    let analyses = [&first, &second].map(|m| Analysis::new(m.n, &m.entries).unwrap());
+    let mut factor = Factorization::new(&analyses[0]);
+    check_values(&mut factor, &analyses[0], &first, &mut rng);
+    check_values(&mut factor, &analyses[1], &second, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (0, 0));
+    check_values(&mut factor, &analyses[1], &second, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
 }

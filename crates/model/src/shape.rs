@@ -107,7 +107,6 @@ pub fn parallelogram_outline(width: f64, height: f64, skew: f64) -> Result<Outli
 struct RoundedPolygon {
     inner: Vec<Vector2<f64>>,
     rounding: f64,
-    reach: f64,
 }
 
 impl RoundedPolygon {
@@ -130,15 +129,12 @@ impl RoundedPolygon {
                 Vector2::new((ra * nb.y - rb * na.y) / det, (na.x * rb - nb.x * ra) / det)
             })
             .collect();
-        let reach = corners.iter().map(|c| c.norm()).fold(0.0, f64::max);
-        Self {
-            inner,
-            rounding,
-            reach,
-        }
+        Self { inner, rounding }
     }
 
-    /// Distance from `p` to the inner polygon (zero inside).
+    /// Distance from `p` to the inner polygon (zero inside): the definition the closed form of
+    /// [`Self::radius`] is tested against.
+    #[cfg(test)]
     fn distance_to_inner(&self, p: Vector2<f64>) -> f64 {
         let n = self.inner.len();
         let mut inside = true;
@@ -157,24 +153,34 @@ impl RoundedPolygon {
         if inside { 0.0 } else { best }
     }
 
-    /// Boundary radius along polar angle `beta`: the distance to the inner polygon grows
-    /// monotonically along a ray from an interior point, so bisection finds where it equals the
-    /// rounding radius to machine precision.
+    /// Boundary radius along polar angle `beta`. The rounded polygon is the union of the inner
+    /// polygon, one rectangle of depth `rounding` on the outside of each inner side and one disc
+    /// of radius `rounding` about each inner corner; it is convex and contains the origin, so the
+    /// ray leaves it where the farthest of these pieces ends: the outer side of a rectangle the
+    /// ray crosses within its length, or the far intersection with a corner's disc.
     fn radius(&self, beta: f64) -> f64 {
         let dir = Vector2::new(beta.cos(), beta.sin());
-        let (mut lo, mut hi) = (0.0, self.reach + self.rounding);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
-                break;
+        let n = self.inner.len();
+        let mut exit = 0.0_f64;
+        for i in 0..n {
+            let a = self.inner[i];
+            let e = self.inner[(i + 1) % n] - a;
+            let outward = Vector2::new(e.y, -e.x) / e.norm();
+            let approach = outward.dot(&dir);
+            if approach > 0.0 {
+                let t = (outward.dot(&a) + self.rounding) / approach;
+                let along = (dir * t - a).dot(&e) / e.norm_squared();
+                if (0.0..=1.0).contains(&along) {
+                    exit = exit.max(t);
+                }
             }
-            if self.distance_to_inner(dir * mid) < self.rounding {
-                lo = mid;
-            } else {
-                hi = mid;
+            let reach = dir.dot(&a);
+            let discriminant = reach * reach - a.norm_squared() + self.rounding * self.rounding;
+            if discriminant >= 0.0 {
+                exit = exit.max(reach + discriminant.sqrt());
             }
         }
-        0.5 * (lo + hi)
+        exit
     }
 }
 
@@ -272,4 +278,39 @@ fn spline_about(pts: &[Vector2<f64>], origin: Vector2<f64>) -> Result<Outline, M
         .map(|k| fitted.value(TAU * k as f64 / POLYGON_KNOTS as f64))
         .collect();
     Outline::from_polar_samples(&rho, [origin.x, origin.y])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rounded_polygon_radius_lies_at_the_rounding_distance_from_the_inner_polygon() {
+        let (hw, hh, hs) = (0.2, 0.15, 0.3 * 0.3f64.tan() * 0.5);
+        let parallelogram = [
+            Vector2::new(-hw - hs, -hh),
+            Vector2::new(hw - hs, -hh),
+            Vector2::new(hw + hs, hh),
+            Vector2::new(-hw + hs, hh),
+        ];
+        let square = [
+            Vector2::new(-0.3, -0.2),
+            Vector2::new(0.3, -0.2),
+            Vector2::new(0.3, 0.2),
+            Vector2::new(-0.3, 0.2),
+        ];
+        for (corners, rounding) in [(&parallelogram, 0.02), (&square, 0.05)] {
+            let polygon = RoundedPolygon::new(corners, rounding);
+            for k in 0..997 {
+                let beta = TAU * k as f64 / 997.0;
+                let dir = Vector2::new(beta.cos(), beta.sin());
+                let r = polygon.radius(beta);
+                // On the boundary, and the distance grows through it (the ray leaves there).
+                let on = polygon.distance_to_inner(dir * r);
+                assert!((on - rounding).abs() < 1e-12, "beta {beta}: distance {on}");
+                assert!(polygon.distance_to_inner(dir * (r - 1e-6)) < rounding);
+                assert!(polygon.distance_to_inner(dir * (r + 1e-6)) > rounding);
+            }
+        }
+    }
 }

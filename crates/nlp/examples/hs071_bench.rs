@@ -1,4 +1,5 @@
-//! Times HS071 solves (exact and limited-memory Hessian, cold and warm start).
+//! Times HS071 solves (exact and limited-memory Hessian, cold and warm start) and the fixed
+//! cost of a solve (`max_iter 0`).
 //!
 //! `cargo run --release -p dcm-nlp --example hs071_bench -- [repetitions]`
 
@@ -24,6 +25,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     })?;
     report("L-BFGS, cold", repetitions, || {
         lbfgs.solve(&mut Hs071::default())
+    })?;
+    // No iteration: the fixed cost of a solve (IPOPT's set-up, the first evaluations).
+    let setup = IpoptSolver::new(IpoptOptions::default().max_iterations(0));
+    report("max_iter 0", repetitions, || {
+        setup.solve(&mut Hs071::default())
     })?;
     Ok(())
 }

@@ -650,3 +650,208 @@ fn prepared_evaluations_do_not_allocate() {
     problem.hessian_values(&x, 1.0, &lambda, &mut hess).unwrap();
     assert_eq!(allocations() - before, 0);
 }
+
+/// The probe is cached per term: a parameter change that keeps the local structure keeps the
+/// pattern, one that removes or creates an entry changes it (in both directions, so the cache
+/// stores what it saw last), and new initial values (which move the probe points) change
+/// nothing.
+#[test]
+fn the_cached_probe_follows_every_structural_change() {
+    let (mut problem, handle) = sparse_composite(2.0);
+    problem.prepare_solve();
+    assert_eq!(problem.hessian_pattern().len(), 3 * 7);
+    for (k, entries) in [(3.0, 7), (0.0, 6), (2.0, 7), (-1.0, 7), (0.0, 6)] {
+        problem.constraint_mut(handle).unwrap().function_mut().k = k;
+        problem.prepare_solve();
+        assert_eq!(problem.hessian_pattern().len(), 3 * entries, "k = {k}");
+        check_against_finite_differences(&mut problem, 7);
+    }
+    problem
+        .variables_mut()
+        .set_initial("z", (0..15).map(|i| 0.3 * i as f64).collect())
+        .unwrap();
+    problem.prepare_solve();
+    assert_eq!(problem.hessian_pattern().len(), 3 * 6);
+}
+
+/// `g = a z0 z1 + z2^2` written by hand, counting its Hessian evaluations; `summary` is what
+/// it reports as its Hessian structure.
+struct Product {
+    a: f64,
+    summary: Option<Vec<bool>>,
+    hessian_calls: std::rc::Rc<Cell<usize>>,
+}
+
+impl ConstraintSet for Product {
+    fn name(&self) -> &str {
+        "product"
+    }
+    fn rows(&self) -> usize {
+        1
+    }
+    fn variables(&self) -> Vec<String> {
+        vec!["z".into()]
+    }
+    fn hessian_structure(&self) -> Option<&[bool]> {
+        self.summary.as_deref()
+    }
+    fn bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(f64::NEG_INFINITY);
+        upper.fill(1.0);
+    }
+    fn values(&self, x: &VarSlices<'_>, g: &mut [f64]) -> Result<(), EvalError> {
+        let z = x.set(0);
+        g[0] = self.a * z[0] * z[1] + z[2] * z[2];
+        Ok(())
+    }
+    fn jacobian_blocks(&self) -> Vec<JacobianBlock> {
+        let pattern = [(0, 0), (0, 1), (0, 2)].into_iter().collect();
+        vec![JacobianBlock { var: 0, pattern }]
+    }
+    fn jacobian_values(
+        &self,
+        x: &VarSlices<'_>,
+        out: &mut BlockValues<'_>,
+    ) -> Result<(), EvalError> {
+        let z = x.set(0);
+        out.block(0)
+            .copy_from_slice(&[self.a * z[1], self.a * z[0], 2.0 * z[2]]);
+        Ok(())
+    }
+    fn hessian_blocks(&self) -> Vec<dcm_nlp::compose::HessianBlock> {
+        let pattern = [(1, 0), (2, 2)].into_iter().collect();
+        vec![dcm_nlp::compose::HessianBlock {
+            row_var: 0,
+            col_var: 0,
+            pattern,
+        }]
+    }
+    fn hessian_values(
+        &self,
+        _x: &VarSlices<'_>,
+        multipliers: &[f64],
+        out: &mut BlockValues<'_>,
+    ) -> Result<(), EvalError> {
+        self.hessian_calls.set(self.hessian_calls.get() + 1);
+        out.block(0)
+            .copy_from_slice(&[multipliers[0] * self.a, 2.0 * multipliers[0]]);
+        Ok(())
+    }
+}
+
+fn product_composite(
+    summary: Option<Vec<bool>>,
+) -> (
+    Composite,
+    ConstraintHandle<Product>,
+    std::rc::Rc<Cell<usize>>,
+) {
+    let calls = std::rc::Rc::new(Cell::new(0));
+    let mut b = CompositeBuilder::new();
+    b.add_variables(VariableSet::new("z", 3)).unwrap();
+    let handle = b.add_constraint(Product {
+        a: 0.0,
+        summary,
+        hessian_calls: calls.clone(),
+    });
+    (b.build().unwrap(), handle, calls)
+}
+
+/// A set without a structure summary is probed again after every parameter access (and only
+/// then); one whose summary stays the same is not, which is why the summary must change with
+/// every structural change.
+#[test]
+fn terms_are_probed_again_only_after_a_parameter_access() {
+    let (mut problem, handle, calls) = product_composite(None);
+    problem.prepare_solve();
+    assert_eq!(problem.hessian_pattern().entries(), &[(2, 2)]);
+    let probed = calls.get();
+    assert!(probed > 0);
+    problem.prepare_solve();
+    assert_eq!(calls.get(), probed, "an unchanged problem was probed again");
+    problem.constraint_mut(handle).unwrap().a = 1.5;
+    problem.prepare_solve();
+    assert!(calls.get() > probed);
+    assert_eq!(problem.hessian_pattern().entries(), &[(1, 0), (2, 2)]);
+    check_against_finite_differences(&mut problem, 8);
+
+    let (mut summarized, handle, calls) = product_composite(Some(vec![true]));
+    summarized.prepare_solve();
+    let probed = calls.get();
+    summarized.constraint_mut(handle).unwrap().a = 1.5;
+    assert_eq!(
+        summarized.hessian_pattern().len(),
+        2,
+        "all entries until the next solve"
+    );
+    summarized.prepare_solve();
+    assert_eq!(calls.get(), probed, "an unchanged summary was probed again");
+    assert_eq!(summarized.hessian_pattern().entries(), &[(2, 2)]);
+    summarized.constraint_mut(handle).unwrap().summary = Some(vec![false]);
+    summarized.prepare_solve();
+    assert!(calls.get() > probed);
+    assert_eq!(summarized.hessian_pattern().len(), 2);
+}
+
+/// Column `j` of `sum_i w_i H_i(z)` the direct way: the weighted sum of the outputs formed in
+/// dual arithmetic, then its gradient's inner parts.
+fn weighted_dual_column<F: LocalFunction<N, M>, const N: usize, const M: usize>(
+    f: &F,
+    z: &SVector<f64, N>,
+    weights: &SVector<f64, M>,
+    j: usize,
+) -> Vec<f64> {
+    use num_dual::{Dual64, DualSVec};
+    let args = SVector::<DualSVec<Dual64, N>, N>::from_fn(|i, _| {
+        let inner = Dual64::new(z[i], if i == j { 1.0 } else { 0.0 });
+        DualSVec::<Dual64, N>::from_re(inner).derivative(i)
+    });
+    let values = f.eval(&args);
+    let weighted = values.iter().zip(weights.iter()).fold(
+        DualSVec::<Dual64, N>::from_re(Dual64::from(0.0)),
+        |acc, (v, w)| acc + *v * *w,
+    );
+    let gradient = weighted
+        .eps
+        .unwrap_generic(nalgebra::Const::<N>, nalgebra::U1);
+    gradient.iter().map(|g| g.eps).collect()
+}
+
+/// The seeded columns reproduce the dual-arithmetic weighted sum bit for bit (IPOPT's
+/// iterates must not change with the evaluation's implementation), for every seed order.
+#[test]
+fn seeded_columns_match_the_weighted_dual_sum_exactly() {
+    use dcm_nlp::compose::local_weighted_hessian_columns;
+    let defect = PendulumDefect {
+        step: 0.15,
+        gravity_over_length: 9.81,
+        damping: 0.1,
+    };
+    let mut rng = Lcg(11);
+    for _ in 0..20 {
+        let z = SVector::<f64, 6>::from_fn(|_, _| 2.0 * rng.next());
+        let w = SVector::<f64, 2>::from_fn(|_, _| rng.next());
+        for seeds in [vec![0], vec![0, 3], vec![3, 0, 1]] {
+            let h = local_weighted_hessian_columns(&defect, &z, &w, &seeds);
+            // A later seed overwrites the entries it shares with an earlier one.
+            for (k, &j) in seeds.iter().enumerate() {
+                let column = weighted_dual_column(&defect, &z, &w, j);
+                for (i, c) in column.iter().enumerate() {
+                    if seeds[k + 1..].contains(&i) {
+                        continue;
+                    }
+                    assert_eq!(h[(i, j)].to_bits(), c.to_bits(), "H[{i}][{j}]");
+                    assert_eq!(h[(j, i)].to_bits(), c.to_bits(), "H[{j}][{i}]");
+                }
+            }
+        }
+        let sparse = Sparse { k: rng.next() };
+        let z = SVector::<f64, 5>::from_fn(|_, _| 2.0 * rng.next());
+        let w = SVector::from([rng.next()]);
+        let h = local_weighted_hessian_columns(&sparse, &z, &w, &[4]);
+        let column = weighted_dual_column(&sparse, &z, &w, 4);
+        for (i, c) in column.iter().enumerate() {
+            assert_eq!(h[(i, 4)].to_bits(), c.to_bits(), "H[{i}][4]");
+        }
+    }
+}

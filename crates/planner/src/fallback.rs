@@ -28,8 +28,10 @@ pub fn quintic(p0: f64, v0: f64, p1: f64, duration: f64, t: f64) -> (f64, f64) {
     let v = v0 * duration;
     let (c3, c4, c5) = (10.0 * d - 6.0 * v, -15.0 * d + 8.0 * v, 6.0 * d - 3.0 * v);
     let p = p0 + v * tau + c3 * tau.powi(3) + c4 * tau.powi(4) + c5 * tau.powi(5);
-    let dp = v + 3.0 * c3 * tau.powi(2) + 4.0 * c4 * tau.powi(3) + 5.0 * c5 * tau.powi(4);
-    (p, dp / duration)
+    // v0 kept apart from the scaled terms, so the start velocity comes out exactly: a
+    // fallback joins the segment before it without even a rounding jump.
+    let dp = 3.0 * c3 * tau.powi(2) + 4.0 * c4 * tau.powi(3) + 5.0 * c5 * tau.powi(4);
+    (p, v0 + dp / duration)
 }
 
 /// Rest-to-rest smooth step on `[0, 1]` (the normalized quintic).

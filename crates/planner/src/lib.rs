@@ -18,13 +18,16 @@ pub mod baseline;
 pub mod concat;
 pub mod error;
 pub mod fallback;
+pub mod library;
 pub mod segment;
 pub mod stream;
 
 pub use concat::{Continuity, boundary_jumps, concatenate};
 pub use error::PlannerError;
 pub use fallback::{fallback_plan, quintic};
+pub use library::{PrimitiveLibrary, loop_primitives};
 pub use segment::{HandState, Segment, nearest_branch, segments, segments_with_runs};
 pub use stream::{
-    PlannerConfig, SegmentResult, SegmentStatus, SegmentStream, outer_params, plan, segment_solver,
+    PlannerConfig, SegmentResult, SegmentStatus, SegmentStream, outer_params, plan, plan_with,
+    segment_solver,
 };

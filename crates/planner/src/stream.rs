@@ -16,12 +16,11 @@
 //! without the infeasible transition, and the new segments replace the rest of the old path.
 //! Only when no such path exists does the interpolated fallback stand in.
 
-use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use dcm_holm::{
-    Corridor, GoalTolerance, HandPattern, HandStart, HolmPrimitive, Primitive, PrimitiveKind,
-    Report, Settings, Task, Tolerances, verify,
+    Corridor, GoalTolerance, HandPattern, HandStart, Primitive, PrimitiveKind, Report, Settings,
+    Task, Tolerances, verify,
 };
 use dcm_model::{PartnerModel, Phase, Plan, Pose, RigidObject, STANDARD_GRAVITY, Velocity};
 use dcm_nlp::{HessianMode, IpoptSolver, SolveStatus};
@@ -32,6 +31,7 @@ use dcm_search::{
 
 use crate::error::PlannerError;
 use crate::fallback::fallback_plan;
+use crate::library::PrimitiveLibrary;
 use crate::segment::{HandState, Segment, nearest_branch, segments_with_runs};
 
 /// Everything the loop needs besides object, partner and task.
@@ -309,7 +309,7 @@ pub struct SegmentStream {
     explored: usize,
     re_searches: usize,
     rejected: usize,
-    primitives: HashMap<Primitive, HolmPrimitive>,
+    primitives: PrimitiveLibrary,
     failed: bool,
 }
 
@@ -321,6 +321,18 @@ pub fn plan(
     partner: &PartnerModel,
     config: PlannerConfig,
     task: &DyadicTask,
+) -> Result<SegmentStream, PlannerError> {
+    plan_with(object, partner, config, task, PrimitiveLibrary::new())
+}
+
+/// [`plan`] with primitives built before (e.g. at start-up, or by an earlier stream:
+/// [`SegmentStream::into_library`]), so that no segment waits for a build.
+pub fn plan_with(
+    object: &RigidObject,
+    partner: &PartnerModel,
+    config: PlannerConfig,
+    task: &DyadicTask,
+    library: PrimitiveLibrary,
 ) -> Result<SegmentStream, PlannerError> {
     config.settings.validate()?;
     partner.validate()?;
@@ -362,7 +374,7 @@ pub fn plan(
         re_searches: 0,
         rejected: 0,
         config,
-        primitives: HashMap::new(),
+        primitives: library,
         failed: false,
     };
     let phi_index = stream.grid_index(task.start_phi).ok_or_else(|| {
@@ -382,6 +394,11 @@ pub fn plan(
 }
 
 impl SegmentStream {
+    /// The built primitives, for the next stream ([`plan_with`]).
+    pub fn into_library(self) -> PrimitiveLibrary {
+        self.primitives
+    }
+
     /// The outer level's current discrete path (the latest search).
     pub fn path(&self) -> &DyadicPlan {
         self.paths
@@ -679,16 +696,9 @@ impl SegmentStream {
         let primitive = segment.primitive;
         let task = self.task(&segment);
         let target = self.target(&segment);
-        let holm = match self.primitives.entry(primitive) {
-            std::collections::hash_map::Entry::Occupied(entry) => {
-                let holm = entry.into_mut();
-                holm.set_task(&task)?;
-                holm
-            }
-            std::collections::hash_map::Entry::Vacant(entry) => {
-                entry.insert(HolmPrimitive::new(primitive, self.config.settings, &task)?)
-            }
-        };
+        let holm = self
+            .primitives
+            .primitive(primitive, self.config.settings, &task)?;
         if primitive.kind == PrimitiveKind::CntSw2Cnt {
             let w = self.config.landing_window;
             holm.free_contact(primitive.hand, target - w, target + w)?;

@@ -8,7 +8,7 @@ use std::f64::consts::FRAC_PI_2;
 use std::time::Instant;
 
 use common::{arm_limits, box_turn, carrying_follower, check_segment, join, paper_box};
-use dcm_planner::{PlannerConfig, plan, segments_with_runs};
+use dcm_planner::{PlannerConfig, plan, plan_with, segments_with_runs};
 use dcm_search::Transition;
 
 #[test]
@@ -45,13 +45,33 @@ fn ninety_degrees_under_the_arm_limits_needs_a_regrasp_per_arm() {
     assert!((end.pose.phi - FRAC_PI_2).abs() <= config.goal_tolerance.angle + 1e-7);
     let explored: usize = stream.paths().iter().map(|p| p.explored).sum();
     assert_eq!(stream.explored_nodes(), explored);
+    let total = begun.elapsed();
     eprintln!(
         "{} segments, {} searches, {} explored; first segment {:.0} ms, all {:.0} ms; plan {:.1} s",
         results.len(),
         stream.searches(),
         stream.explored_nodes(),
         first.as_secs_f64() * 1e3,
-        begun.elapsed().as_secs_f64() * 1e3,
+        total.as_secs_f64() * 1e3,
         whole.duration()
     );
+
+    // The primitives the stream built serve the next plan unchanged: the same segments, the
+    // same iterations and the same plan, and nothing is built again.
+    let library = stream.into_library();
+    let (built, build_time) = (library.len(), library.build_time());
+    assert!(built >= 3, "Cnt&Cnt and a regrasp pair: {library:?}");
+    let mut again = plan_with(&object, &partner, config.clone(), &task, library).unwrap();
+    let repeated: Vec<_> = again.by_ref().map(Result::unwrap).collect();
+    assert_eq!(repeated.len(), results.len());
+    for (a, b) in results.iter().zip(&repeated) {
+        assert_eq!(a.segment, b.segment);
+        assert_eq!(a.iterations, b.iterations, "segment {}", a.index);
+        assert_eq!(a.plan.knots.len(), b.plan.knots.len());
+        for (x, y) in a.plan.knots.iter().zip(&b.plan.knots) {
+            assert!((x.pose.phi - y.pose.phi).abs() < 1e-9 && (x.t - y.t).abs() < 1e-9);
+        }
+    }
+    let library = again.into_library();
+    assert_eq!((library.len(), library.build_time()), (built, build_time));
 }

@@ -198,6 +198,33 @@ fn astar_matches_dijkstra_and_the_heuristic_never_overestimates() {
 }
 
 #[test]
+fn the_heuristic_slope_is_the_least_radius_sum_over_every_feasible_state() {
+    // The tables are filled as the search asks; the slope must still be the minimum over the
+    // whole window, as if every state had been checked.
+    let object = paper_box();
+    for partner in [follower(), leader()] {
+        let (problem, _) =
+            build_problem(&object, &partner, &arm_limits(), &box_task(&object)).unwrap();
+        let [lo, hi] = problem.phi_window();
+        let contacts = problem.contacts();
+        let n = contacts.len() as u16;
+        let radius = |c: u16| contacts.get(usize::from(c)).unwrap().radius;
+        let mut least = f64::INFINITY;
+        for phi in lo..=hi {
+            for l in 0..n {
+                for r in 0..n {
+                    if problem.check_state(&DyadicState::new(phi, l, r)).is_ok() {
+                        least = least.min(radius(l) + radius(r));
+                    }
+                }
+            }
+        }
+        assert!(least.is_finite());
+        assert_eq!(problem.min_cost_per_radian(), least);
+    }
+}
+
+#[test]
 fn bad_tasks_are_clear_errors() {
     let object = paper_box();
     let params = arm_limits();
@@ -253,6 +280,18 @@ fn with_the_partner_torque_as_a_load_one_hand_must_cancel_it() {
         loaded.single_hand_holds(0, right_corner as u16),
         Some(false)
     );
+    // Both hands: the torque drives the rotation and is no load (rule 4), so the same states
+    // are feasible either way.
+    let [lo, hi] = loaded.phi_window();
+    let n = loaded.contacts().len() as u16;
+    for phi in lo..=hi {
+        for l in 0..n {
+            for r in 0..n {
+                let state = DyadicState::new(phi, l, r);
+                assert_eq!(loaded.check_state(&state), free.check_state(&state));
+            }
+        }
+    }
     // A follower exerts no torque: the rule is the strict one either way.
     let (follow, _) = build_problem(&object, &follower(), &strict, &task).unwrap();
     assert_eq!(follow.single_hand_holds(0, centre), Some(true));

@@ -127,9 +127,15 @@ fn bilevel(
         BenchPartner::Follower
     };
     let begun = std::time::Instant::now();
+    let tasks = tasks(per_group, SEED, partner)?;
+    // The planner builds its primitives once, at start-up; every task only sets values.
+    let mut library = match tasks.first() {
+        Some(task) => dcm_hil::planning::prepare_library(&task.inputs)?,
+        None => dcm_planner::PrimitiveLibrary::new(),
+    };
     let mut outcomes = Vec::new();
-    for task in tasks(per_group, SEED, partner)? {
-        let outcome = run_task(&task);
+    for task in tasks {
+        let outcome = run_task(&task, &mut library);
         if verbose {
             eprintln!("{}", serde_json::to_string(&outcome)?);
         }

@@ -178,8 +178,8 @@ fn summary(name: &str, run: &PlanRun) -> String {
     }
     let end = run.plan.knots.last().map_or(f64::NAN, |k| k.pose.phi);
     lines.push(format!(
-        "timings         first segment {:.3} s, full path {:.3} s (inner level {:.3} s)",
-        run.first_segment_s, run.full_path_s, run.inner_s
+        "timings         first segment {:.3} s, full path {:.3} s (inner level {:.3} s); primitives built in {:.3} s at start-up",
+        run.first_segment_s, run.full_path_s, run.inner_s, run.build_s
     ));
     lines.push(format!(
         "plan            {:.2} s long, ends at {:.1} deg for the goal {:.1} deg ({})",

@@ -173,6 +173,8 @@ impl CompositeBuilder {
             });
         }
 
+        let (constraint_layouts_len, cost_layouts_len) =
+            (constraint_layouts.len(), cost_layouts.len());
         Ok(Composite {
             registry,
             constraints,
@@ -187,8 +189,11 @@ impl CompositeBuilder {
             jacobian_scratch: vec![0.0; jacobian.slots()],
             jacobian,
             hessian_scratch: vec![0.0; hessian.slots()],
-            hessian_full: vec![0.0; hessian.pattern.len()],
             hessian_kept: None,
+            slot_to_kept: Vec::new(),
+            slot_nonzero: vec![true; hessian.slots()],
+            constraint_probes: vec![TermProbe::default(); constraint_layouts_len],
+            cost_probes: vec![TermProbe::default(); cost_layouts_len],
             hessian,
             cost_hessian_slots,
         })
@@ -227,12 +232,50 @@ impl MergedPattern {
         }
         self.slot_to_entry.push(entry);
     }
+}
 
-    /// Adds `scale * slots[i]` to `values[entry(i)]` for the slots in `range`.
-    fn scatter_add(&self, range: Range<usize>, scale: f64, slots: &[f64], values: &mut [f64]) {
-        for i in range {
-            values[self.slot_to_entry[i]] += scale * slots[i];
+/// Marks a slot whose entry left the pattern as a structural zero.
+const DROPPED: usize = usize::MAX;
+
+/// Adds `scale * slots[i]` to `values[targets[i]]` for the slots in `range`, skipping
+/// [`DROPPED`] slots.
+fn scatter_add(
+    targets: &[usize],
+    range: Range<usize>,
+    scale: f64,
+    slots: &[f64],
+    values: &mut [f64],
+) {
+    for (&target, &slot) in targets[range.clone()].iter().zip(&slots[range]) {
+        if target != DROPPED {
+            values[target] += scale * slot;
         }
+    }
+}
+
+/// What the composite knows about one term's structural Hessian zeros.
+#[derive(Debug, Clone, Default)]
+struct TermProbe {
+    /// The term's slots in `slot_nonzero` hold for its current parameters.
+    current: bool,
+    /// The term's [`ConstraintSet::hessian_structure`] when they were probed.
+    structure: Option<Vec<bool>>,
+}
+
+impl TermProbe {
+    /// The state after a probe; a failed one is repeated before the next solve.
+    fn record(&mut self, ok: bool, structure: Option<&[bool]>) {
+        self.current = ok;
+        self.structure = structure.filter(|_| ok).map(<[bool]>::to_vec);
+    }
+
+    /// After a parameter change: current again, without probing, if the term's structure
+    /// summary is what it was at the last probe.
+    fn settle(&mut self, structure: Option<&[bool]>) -> bool {
+        if !self.current && structure.is_some() && self.structure.as_deref() == structure {
+            self.current = true;
+        }
+        self.current
     }
 }
 
@@ -377,11 +420,15 @@ pub struct Composite {
     jacobian_scratch: Vec<f64>,
     hessian: MergedPattern,
     hessian_scratch: Vec<f64>,
-    /// The merged Hessian's values before dropping structural zeros.
-    hessian_full: Vec<f64>,
     /// The merged Hessian entries that are not structurally zero under the current
     /// parameters ([`SparseNlp::prepare_solve`]); `None` keeps them all.
     hessian_kept: Option<Vec<usize>>,
+    /// With `hessian_kept`: each slot's position in the kept pattern, or [`DROPPED`].
+    slot_to_kept: Vec<usize>,
+    /// Per Hessian slot: non-zero at either probe point of its term's last probe.
+    slot_nonzero: Vec<bool>,
+    constraint_probes: Vec<TermProbe>,
+    cost_probes: Vec<TermProbe>,
     cost_hessian_slots: usize,
 }
 
@@ -437,6 +484,9 @@ impl Composite {
     ) -> Result<&mut C, ComposeError> {
         // New parameters may make structural zeros non-zero: keep all until the next solve.
         self.hessian_kept = None;
+        if let Some(probe) = self.constraint_probes.get_mut(handle.index) {
+            probe.current = false;
+        }
         let set: Option<&mut dyn Any> = self
             .constraints
             .get_mut(handle.index)
@@ -451,6 +501,9 @@ impl Composite {
     /// Mutable access to a cost term's parameters; its structure must stay as built.
     pub fn cost_mut<C: CostTerm>(&mut self, handle: CostHandle<C>) -> Result<&mut C, ComposeError> {
         self.hessian_kept = None;
+        if let Some(probe) = self.cost_probes.get_mut(handle.index) {
+            probe.current = false;
+        }
         let term: Option<&mut dyn Any> = self
             .costs
             .get_mut(handle.index)
@@ -556,7 +609,8 @@ impl SparseNlp for Composite {
             set.jacobian_values(&VarSlices::new(x, &layout.vars), &mut out)?;
         }
         values.fill(0.0);
-        self.jacobian.scatter_add(
+        scatter_add(
+            &self.jacobian.slot_to_entry,
             0..self.jacobian.slots(),
             1.0,
             &self.jacobian_scratch,
@@ -572,26 +626,21 @@ impl SparseNlp for Composite {
         multipliers: &[f64],
         values: &mut [f64],
     ) -> Result<(), EvalError> {
-        let Some(kept) = self.hessian_kept.take() else {
-            return self.merged_hessian_values(x, objective_factor, multipliers, values);
-        };
-        let mut full = std::mem::take(&mut self.hessian_full);
-        let result = self.merged_hessian_values(x, objective_factor, multipliers, &mut full);
-        for (v, &entry) in values.iter_mut().zip(&kept) {
-            *v = full[entry];
-        }
-        self.hessian_full = full;
-        self.hessian_kept = Some(kept);
-        result
+        self.merged_hessian_values(x, objective_factor, multipliers, values)
     }
 
     /// Local Hessian blocks are dense in their stage's arguments, but most functions are
     /// linear in most of them (and IPOPT's KKT matrix, its fill and the factorization grow
-    /// with every structural zero). An entry is kept if it is non-zero at either of two
-    /// pseudo-random points with pseudo-random multipliers, evaluated with the current
-    /// parameters: for the analytic functions of a transcription an entry that vanishes there
-    /// vanishes identically (the chance of a non-zero entry hitting exact zero at a random
-    /// point is nil). If an evaluation fails, every entry is kept.
+    /// with every structural zero). An entry is kept if one of its slots is non-zero at
+    /// either of two pseudo-random points with pseudo-random multipliers, evaluated with the
+    /// term's parameters: for the analytic functions of a transcription an entry that
+    /// vanishes there vanishes identically (the chance of a non-zero entry hitting exact zero
+    /// at a random point is nil). If a term's evaluation fails, all its entries are kept.
+    ///
+    /// A term is probed again only after its parameters were accessed and then only if its
+    /// [`ConstraintSet::hessian_structure`] summary changed: bounds and initial values never
+    /// change the structure, and most parameter changes (a new task on a built primitive)
+    /// leave it as it was.
     fn prepare_solve(&mut self) {
         for set in &mut self.constraints {
             set.prepare_solve();
@@ -599,39 +648,155 @@ impl SparseNlp for Composite {
         for term in &mut self.costs {
             term.prepare_solve();
         }
-        self.hessian_kept = None;
+        let mut stale_costs = Vec::new();
+        for (k, (probe, layout)) in self
+            .cost_probes
+            .iter_mut()
+            .zip(&self.cost_layouts)
+            .enumerate()
+        {
+            if !layout.hessian.is_empty() && !probe.settle(self.costs[k].hessian_structure()) {
+                stale_costs.push(k);
+            }
+        }
+        let mut stale_constraints = Vec::new();
+        for (k, (probe, layout)) in self
+            .constraint_probes
+            .iter_mut()
+            .zip(&self.constraint_layouts)
+            .enumerate()
+        {
+            if !layout.hessian.is_empty() && !probe.settle(self.constraints[k].hessian_structure())
+            {
+                stale_constraints.push(k);
+            }
+        }
+        let probed = !stale_costs.is_empty() || !stale_constraints.is_empty();
+        if probed {
+            self.probe(&stale_costs, &stale_constraints);
+        }
+        if probed || self.hessian_kept.is_none() {
+            self.keep_nonzero_entries();
+        }
+    }
+}
+
+impl Composite {
+    /// Probes the Hessian slots of the given terms at two pseudo-random points near the
+    /// initial point (see [`SparseNlp::prepare_solve`]).
+    fn probe(&mut self, stale_costs: &[usize], stale_constraints: &[usize]) {
         let (n, m) = (self.registry.len(), self.num_constraints);
         let mut start = vec![0.0; n];
         self.initial_point(&mut start);
         let mut random = Lcg(0x9e37_79b9_7f4a_7c15);
-        let mut nonzero = vec![false; self.hessian.pattern.len()];
-        let mut values = vec![0.0; self.hessian.pattern.len()];
-        for _ in 0..2 {
-            let x: Vec<f64> = start
-                .iter()
-                .map(|&x0| x0 + (1.0 + x0.abs()) * random.symmetric())
-                .collect();
-            let multipliers: Vec<f64> = (0..m).map(|_| 1.0 + 0.5 * random.symmetric()).collect();
-            if self
-                .merged_hessian_values(
-                    &x,
-                    1.0 + 0.5 * random.symmetric(),
-                    &multipliers,
-                    &mut values,
-                )
-                .is_err()
-            {
-                return;
-            }
-            for (keep, &v) in nonzero.iter_mut().zip(&values) {
-                *keep |= v != 0.0;
-            }
+        let points: Vec<(Vec<f64>, Vec<f64>)> = (0..2)
+            .map(|_| {
+                let x = start
+                    .iter()
+                    .map(|&x0| x0 + (1.0 + x0.abs()) * random.symmetric())
+                    .collect();
+                let multipliers = (0..m).map(|_| 1.0 + 0.5 * random.symmetric()).collect();
+                // The objective factor's draw keeps the sequence; cost slots are unscaled.
+                random.symmetric();
+                (x, multipliers)
+            })
+            .collect();
+        let Self {
+            costs,
+            constraints,
+            cost_layouts,
+            constraint_layouts,
+            cost_probes,
+            constraint_probes,
+            hessian_scratch,
+            slot_nonzero,
+            ..
+        } = self;
+        for &k in stale_costs {
+            let (term, layout) = (&costs[k], &cost_layouts[k]);
+            let ok = probe_slots(
+                &layout.hessian,
+                &points,
+                hessian_scratch,
+                slot_nonzero,
+                |x, _, out| term.hessian_values(&VarSlices::new(x, &layout.vars), out),
+            );
+            cost_probes[k].record(ok, term.hessian_structure());
+        }
+        for &k in stale_constraints {
+            let (set, layout) = (&constraints[k], &constraint_layouts[k]);
+            let ok = probe_slots(
+                &layout.hessian,
+                &points,
+                hessian_scratch,
+                slot_nonzero,
+                |x, multipliers, out| {
+                    set.hessian_values(
+                        &VarSlices::new(x, &layout.vars),
+                        &multipliers[layout.rows.clone()],
+                        out,
+                    )
+                },
+            );
+            constraint_probes[k].record(ok, set.hessian_structure());
+        }
+    }
+
+    /// Derives the kept pattern and the slot map from the slots' probe results.
+    fn keep_nonzero_entries(&mut self) {
+        let entries = self.hessian.pattern.len();
+        let mut nonzero = vec![false; entries];
+        for (&entry, &slot) in self.hessian.slot_to_entry.iter().zip(&self.slot_nonzero) {
+            nonzero[entry] |= slot;
         }
         if nonzero.iter().all(|&k| k) {
+            self.hessian_kept = None;
+            self.slot_to_kept.clear();
             return;
         }
-        self.hessian_kept = Some((0..nonzero.len()).filter(|&e| nonzero[e]).collect());
+        let mut position = vec![DROPPED; entries];
+        let mut kept = Vec::new();
+        for e in (0..entries).filter(|&e| nonzero[e]) {
+            position[e] = kept.len();
+            kept.push(e);
+        }
+        self.slot_to_kept = self
+            .hessian
+            .slot_to_entry
+            .iter()
+            .map(|&e| position[e])
+            .collect();
+        self.hessian_kept = Some(kept);
     }
+}
+
+/// Sets `slots[i]` for the slots `ranges` of one term: non-zero at one of `points` (x and
+/// all multipliers), or kept anyway because an evaluation failed; false if one did.
+fn probe_slots(
+    ranges: &[Range<usize>],
+    points: &[(Vec<f64>, Vec<f64>)],
+    scratch: &mut [f64],
+    slots: &mut [bool],
+    mut evaluate: impl FnMut(&[f64], &[f64], &mut BlockValues<'_>) -> Result<(), EvalError>,
+) -> bool {
+    for range in ranges {
+        slots[range.clone()].fill(false);
+    }
+    let mut ok = true;
+    for (x, multipliers) in points {
+        ok &= evaluate(x, multipliers, &mut BlockValues::new(scratch, ranges)).is_ok();
+        for range in ranges {
+            for i in range.clone() {
+                slots[i] |= scratch[i] != 0.0;
+            }
+        }
+    }
+    if !ok {
+        for range in ranges {
+            slots[range.clone()].fill(true);
+        }
+    }
+    ok
 }
 
 /// Deterministic numbers for the structural-zero probe (a 64-bit LCG).
@@ -649,7 +814,7 @@ impl Lcg {
 }
 
 impl Composite {
-    /// Values of every entry of the merged Hessian pattern.
+    /// Values of the entries of the current Hessian pattern.
     fn merged_hessian_values(
         &mut self,
         x: &[f64],
@@ -659,13 +824,19 @@ impl Composite {
     ) -> Result<(), EvalError> {
         check_len("x", x.len(), self.registry.len())?;
         check_len("multipliers", multipliers.len(), self.num_constraints)?;
+        let (targets, entries) = match &self.hessian_kept {
+            Some(kept) => (&self.slot_to_kept, kept.len()),
+            None => (&self.hessian.slot_to_entry, self.hessian.pattern.len()),
+        };
+        check_len("Hessian values", values.len(), entries)?;
         values.fill(0.0);
         if objective_factor != 0.0 {
             for (term, layout) in self.costs.iter().zip(&self.cost_layouts) {
                 let mut out = BlockValues::new(&mut self.hessian_scratch, &layout.hessian);
                 term.hessian_values(&VarSlices::new(x, &layout.vars), &mut out)?;
             }
-            self.hessian.scatter_add(
+            scatter_add(
+                targets,
                 0..self.cost_hessian_slots,
                 objective_factor,
                 &self.hessian_scratch,
@@ -683,7 +854,8 @@ impl Composite {
                 &mut out,
             )?;
         }
-        self.hessian.scatter_add(
+        scatter_add(
+            targets,
             self.cost_hessian_slots..self.hessian.slots(),
             1.0,
             &self.hessian_scratch,

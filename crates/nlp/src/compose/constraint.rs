@@ -52,6 +52,15 @@ pub trait ConstraintSet: Any {
     /// Names of the variable sets it reads; term-local indices refer to this order.
     fn variables(&self) -> Vec<String>;
 
+    /// Which Hessian entries are structurally non-zero under the current parameters, as
+    /// settled by the last `prepare_solve` (any summary that changes whenever a parameter
+    /// change could change them). After a parameter change the composite probes this set's
+    /// structural zeros again only if the summary differs from the one of its last probe;
+    /// `None`, the default, always probes again.
+    fn hessian_structure(&self) -> Option<&[bool]> {
+        None
+    }
+
     /// Fills this set's rows of g_L and g_U.
     fn bounds(&self, lower: &mut [f64], upper: &mut [f64]);
 

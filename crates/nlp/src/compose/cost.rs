@@ -21,6 +21,15 @@ pub trait CostTerm: Any {
     /// how to evaluate its derivatives under the current parameters. The default does nothing.
     fn prepare_solve(&mut self) {}
 
+    /// Which Hessian entries are structurally non-zero under the current parameters, as
+    /// settled by the last `prepare_solve` (any summary that changes whenever a parameter
+    /// change could change them). After a parameter change the composite probes this term's
+    /// structural zeros again only if the summary differs from the one of its last probe;
+    /// `None`, the default, always probes again.
+    fn hessian_structure(&self) -> Option<&[bool]> {
+        None
+    }
+
     /// The term's value.
     fn value(&self, x: &VarSlices<'_>) -> Result<f64, EvalError>;
 

@@ -1,7 +1,7 @@
 //! Exact derivatives of small local functions (one knot, one interval, one constraint family)
 //! with num-dual: written once generically, evaluated with f64, first- or second-order duals.
 
-use nalgebra::{Const, SMatrix, SVector, U1};
+use nalgebra::{SMatrix, SVector};
 use num_dual::{Dual2SVec64, Dual64, DualNum, DualSVec};
 
 /// A smooth map `R^N -> R^M` written once for every dual number type.
@@ -69,21 +69,40 @@ where
     F: LocalFunction<N, M>,
 {
     let mut hessian = SMatrix::<f64, N, N>::zeros();
+    // The arguments are built once; a seed only moves the inner unit direction.
+    let mut args = SVector::<DualSVec<Dual64, N>, N>::from_fn(|i, _| {
+        DualSVec::<Dual64, N>::from_re(Dual64::new(z[i], 0.0)).derivative(i)
+    });
+    let mut previous = None;
     for &j in seeds {
-        let args = SVector::<DualSVec<Dual64, N>, N>::from_fn(|i, _| {
-            let inner = Dual64::new(z[i], if i == j { 1.0 } else { 0.0 });
-            DualSVec::<Dual64, N>::from_re(inner).derivative(i)
-        });
+        if let Some(p) = previous.replace(j) {
+            args[p].re.eps = 0.0;
+        }
+        args[j].re.eps = 1.0;
         let values = f.eval(&args);
-        let weighted = values.iter().zip(weights.iter()).fold(
-            DualSVec::<Dual64, N>::from_re(Dual64::from(0.0)),
-            |acc, (v, w)| acc + *v * *w,
-        );
-        let gradient = weighted.eps.unwrap_generic(Const::<N>, U1);
+        // Column j of `sum_i w_i H_i`: the inner parts of the outer gradients, weighted and
+        // summed with exactly the operations of `sum_i values[i] * w_i` in dual arithmetic
+        // (a product with `w` as the dual `(w, 0)`; components without a gradient add
+        // nothing), without forming the weighted dual number.
+        let mut column: Option<SVector<f64, N>> = None;
+        for (value, &w) in values.iter().zip(weights.iter()) {
+            let Some(gradient) = &value.eps.0 else {
+                continue;
+            };
+            let term = |i: usize| gradient[i].eps * w + 0.0 * gradient[i].re;
+            match &mut column {
+                None => column = Some(SVector::from_fn(|i, _| term(i))),
+                Some(sum) => {
+                    for i in 0..N {
+                        sum[i] += term(i);
+                    }
+                }
+            }
+        }
+        let column = column.unwrap_or_else(SVector::zeros);
         for i in 0..N {
-            let h = gradient[i].eps;
-            hessian[(i, j)] = h;
-            hessian[(j, i)] = h;
+            hessian[(i, j)] = column[i];
+            hessian[(j, i)] = column[i];
         }
     }
     hessian
@@ -98,6 +117,16 @@ pub fn hessian_seeds<F, const N: usize, const M: usize>(f: &F) -> Option<Vec<usi
 where
     F: LocalFunction<N, M>,
 {
+    seeds_for(&local_hessian_structure(f)?)
+}
+
+/// The structurally non-zero entries of `sum_i w_i H_i(z)` (row-major `N x N`), probed at
+/// three pseudo-random points with pseudo-random weights and the current parameters; `None`
+/// if a probe value is not finite.
+pub(crate) fn local_hessian_structure<F, const N: usize, const M: usize>(f: &F) -> Option<Vec<bool>>
+where
+    F: LocalFunction<N, M>,
+{
     let mut state = 0x2545_f491_4f6c_dd1d_u64;
     let mut next = || {
         state = state
@@ -105,27 +134,36 @@ where
             .wrapping_add(1_442_695_040_888_963_407);
         2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
     };
-    let mut nonzero = SMatrix::<bool, N, N>::from_element(false);
+    let mut nonzero = vec![false; N * N];
     for _ in 0..3 {
         let z = SVector::<f64, N>::from_fn(|_, _| 2.0 * next());
         let weights = SVector::<f64, M>::from_fn(|_, _| 1.0 + 0.5 * next());
         let h = local_weighted_hessian(f, &z, &weights);
-        for (flag, &v) in nonzero.iter_mut().zip(h.iter()) {
-            if !v.is_finite() {
-                return None;
+        for i in 0..N {
+            for j in 0..N {
+                let v = h[(i, j)];
+                if !v.is_finite() {
+                    return None;
+                }
+                nonzero[i * N + j] |= v != 0.0;
             }
-            *flag |= v != 0.0;
         }
     }
+    Some(nonzero)
+}
+
+/// The seed choice of [`hessian_seeds`] for a structure from [`local_hessian_structure`].
+pub(crate) fn seeds_for(nonzero: &[bool]) -> Option<Vec<usize>> {
+    let n = nonzero.len().isqrt();
     let mut seeds = Vec::new();
     loop {
         // The argument with the most uncovered non-zero entries in its row (the diagonal
         // counts): greedy vertex cover.
-        let best = (0..N)
+        let best = (0..n)
             .filter(|i| !seeds.contains(i))
             .map(|i| {
-                let count = (0..N)
-                    .filter(|&j| nonzero[(i, j)] && !seeds.contains(&j))
+                let count = (0..n)
+                    .filter(|&j| nonzero[i * n + j] && !seeds.contains(&j))
                     .count();
                 (count, i)
             })
@@ -136,5 +174,5 @@ where
         }
     }
     // Second-order duals cost about (N + 1)^2 / 2 (N + 1) = (N + 1) / 2 seed passes.
-    (2 * seeds.len() < N + 1).then_some(seeds)
+    (2 * seeds.len() < n + 1).then_some(seeds)
 }

@@ -7,8 +7,8 @@ use super::constraint::{ConstraintSet, HessianBlock, JacobianBlock};
 use super::cost::CostTerm;
 use super::error::ComposeError;
 use super::local::{
-    LocalFunction, hessian_seeds, local_jacobian, local_value, local_weighted_hessian,
-    local_weighted_hessian_columns,
+    LocalFunction, local_hessian_structure, local_jacobian, local_value, local_weighted_hessian,
+    local_weighted_hessian_columns, seeds_for,
 };
 use super::variables::bounds_ordered;
 use super::view::{BlockValues, VarSlices};
@@ -62,9 +62,14 @@ impl<const N: usize> StageMap<N> {
         self.stages.len()
     }
 
-    fn gather(&self, x: &VarSlices<'_>, stage: usize) -> SVector<f64, N> {
+    /// The variable set of each argument, looked up once per evaluation.
+    fn arguments<'a>(&self, x: &VarSlices<'a>) -> [&'a [f64]; N] {
+        std::array::from_fn(|i| x.set(self.sets[i]))
+    }
+
+    fn gather(&self, args: &[&[f64]; N], stage: usize) -> SVector<f64, N> {
         let indices = &self.stages[stage];
-        SVector::from_fn(|i, _| x.set(self.sets[i])[indices[i]])
+        SVector::from_fn(|i, _| args[i][indices[i]])
     }
 }
 
@@ -75,6 +80,15 @@ struct Slot {
     col: usize,
     block: usize,
     position: usize,
+    /// The block's per-stage chunk length.
+    chunk: usize,
+}
+
+impl Slot {
+    /// Index of this slot at `stage` in the values behind a [`BlockValues`] with `ranges`.
+    fn index(&self, ranges: &[std::ops::Range<usize>], stage: usize) -> usize {
+        ranges[self.block].start + stage * self.chunk + self.position
+    }
 }
 
 /// Block layout shared by all stages: per-stage chunks of the Jacobian and Hessian blocks.
@@ -109,6 +123,7 @@ impl StageLayout {
                     col,
                     block,
                     position: layout.jacobian_chunk[block],
+                    chunk: 0,
                 });
                 layout.jacobian_chunk[block] += 1;
             }
@@ -123,9 +138,16 @@ impl StageLayout {
                     col,
                     block,
                     position: layout.hessian_chunk[block],
+                    chunk: 0,
                 });
                 layout.hessian_chunk[block] += 1;
             }
+        }
+        for slot in &mut layout.jacobian_slots {
+            slot.chunk = layout.jacobian_chunk[slot.block];
+        }
+        for slot in &mut layout.hessian_slots {
+            slot.chunk = layout.hessian_chunk[slot.block];
         }
         layout
     }
@@ -172,9 +194,9 @@ impl StageLayout {
         hessian: &nalgebra::SMatrix<f64, N, N>,
         out: &mut BlockValues<'_>,
     ) {
+        let (values, ranges) = out.parts();
         for slot in &self.hessian_slots {
-            let chunk = self.hessian_chunk[slot.block];
-            out.block(slot.block)[stage * chunk + slot.position] = hessian[(slot.row, slot.col)];
+            values[slot.index(ranges, stage)] = hessian[(slot.row, slot.col)];
         }
     }
 }
@@ -187,6 +209,30 @@ fn find_or_push<K: PartialEq>(keys: &mut Vec<K>, counts: &mut Vec<usize>, key: K
     })
 }
 
+/// How a stage term differentiates its local function twice under the current parameters,
+/// settled once per parameter change rather than once per solve.
+#[derive(Debug, Clone, Default)]
+struct LocalDerivatives {
+    /// Set by `prepare`, cleared by every parameter access.
+    prepared: bool,
+    /// The local Hessian's structurally non-zero entries (`None`: the probe failed).
+    structure: Option<Vec<bool>>,
+    /// Seed columns for the local Hessian (see [`super::hessian_seeds`]); `None`:
+    /// second-order duals.
+    seeds: Option<Vec<usize>>,
+}
+
+impl LocalDerivatives {
+    fn prepare<F: LocalFunction<N, M>, const N: usize, const M: usize>(&mut self, function: &F) {
+        if self.prepared {
+            return;
+        }
+        self.structure = local_hessian_structure(function);
+        self.seeds = self.structure.as_deref().and_then(seeds_for);
+        self.prepared = true;
+    }
+}
+
 /// `lower <= f(z_s) <= upper` at every stage s: M rows per stage, stage after stage.
 #[derive(Debug, Clone)]
 pub struct StageConstraints<F, const N: usize, const M: usize> {
@@ -196,9 +242,7 @@ pub struct StageConstraints<F, const N: usize, const M: usize> {
     lower: SVector<f64, M>,
     upper: SVector<f64, M>,
     layout: StageLayout,
-    /// Seed columns for the local Hessian under the current parameters (see
-    /// [`hessian_seeds`]); `None`: second-order duals.
-    seeds: Option<Vec<usize>>,
+    derivatives: LocalDerivatives,
 }
 
 impl<F: LocalFunction<N, M>, const N: usize, const M: usize> StageConstraints<F, N, M> {
@@ -246,7 +290,7 @@ impl<F: LocalFunction<N, M>, const N: usize, const M: usize> StageConstraints<F,
             lower,
             upper,
             layout,
-            seeds: None,
+            derivatives: LocalDerivatives::default(),
         }
     }
 
@@ -258,7 +302,7 @@ impl<F: LocalFunction<N, M>, const N: usize, const M: usize> StageConstraints<F,
     /// Mutable access to the parameters; the structure is unaffected. The seed columns are
     /// dropped (second-order duals) until the next [`ConstraintSet::prepare_solve`].
     pub fn function_mut(&mut self) -> &mut F {
-        self.seeds = None;
+        self.derivatives = LocalDerivatives::default();
         &mut self.function
     }
 }
@@ -276,7 +320,11 @@ where
     }
 
     fn prepare_solve(&mut self) {
-        self.seeds = hessian_seeds(&self.function);
+        self.derivatives.prepare(&self.function);
+    }
+
+    fn hessian_structure(&self) -> Option<&[bool]> {
+        self.derivatives.structure.as_deref()
     }
 
     fn variables(&self) -> Vec<String> {
@@ -291,8 +339,9 @@ where
     }
 
     fn values(&self, x: &VarSlices<'_>, g: &mut [f64]) -> Result<(), EvalError> {
+        let args = self.map.arguments(x);
         for (s, rows) in g.chunks_exact_mut(M).enumerate() {
-            let value = local_value(&self.function, &self.map.gather(x, s));
+            let value = local_value(&self.function, &self.map.gather(&args, s));
             rows.copy_from_slice(value.as_slice());
         }
         Ok(())
@@ -307,11 +356,12 @@ where
         x: &VarSlices<'_>,
         out: &mut BlockValues<'_>,
     ) -> Result<(), EvalError> {
+        let args = self.map.arguments(x);
+        let (values, ranges) = out.parts();
         for s in 0..self.map.num_stages() {
-            let (_, jacobian) = local_jacobian(&self.function, &self.map.gather(x, s));
+            let (_, jacobian) = local_jacobian(&self.function, &self.map.gather(&args, s));
             for slot in &self.layout.jacobian_slots {
-                let chunk = self.layout.jacobian_chunk[slot.block];
-                out.block(slot.block)[s * chunk + slot.position] = jacobian[(slot.row, slot.col)];
+                values[slot.index(ranges, s)] = jacobian[(slot.row, slot.col)];
             }
         }
         Ok(())
@@ -327,10 +377,11 @@ where
         multipliers: &[f64],
         out: &mut BlockValues<'_>,
     ) -> Result<(), EvalError> {
+        let args = self.map.arguments(x);
         for (s, weights) in multipliers.chunks_exact(M).enumerate() {
             let weights = SVector::<f64, M>::from_column_slice(weights);
-            let z = self.map.gather(x, s);
-            let hessian = match &self.seeds {
+            let z = self.map.gather(&args, s);
+            let hessian = match &self.derivatives.seeds {
                 Some(seeds) => local_weighted_hessian_columns(&self.function, &z, &weights, seeds),
                 None => local_weighted_hessian(&self.function, &z, &weights),
             };
@@ -347,8 +398,7 @@ pub struct StageCost<F, const N: usize> {
     function: F,
     map: StageMap<N>,
     layout: StageLayout,
-    /// As for [`StageConstraints`].
-    seeds: Option<Vec<usize>>,
+    derivatives: LocalDerivatives,
 }
 
 impl<F: LocalFunction<N, 1>, const N: usize> StageCost<F, N> {
@@ -360,7 +410,7 @@ impl<F: LocalFunction<N, 1>, const N: usize> StageCost<F, N> {
             function,
             map,
             layout,
-            seeds: None,
+            derivatives: LocalDerivatives::default(),
         }
     }
 
@@ -372,7 +422,7 @@ impl<F: LocalFunction<N, 1>, const N: usize> StageCost<F, N> {
     /// Mutable access to the parameters; the structure is unaffected. The seed columns are
     /// dropped (second-order duals) until the next [`ConstraintSet::prepare_solve`].
     pub fn function_mut(&mut self) -> &mut F {
-        self.seeds = None;
+        self.derivatives = LocalDerivatives::default();
         &mut self.function
     }
 }
@@ -390,12 +440,17 @@ where
     }
 
     fn prepare_solve(&mut self) {
-        self.seeds = hessian_seeds(&self.function);
+        self.derivatives.prepare(&self.function);
+    }
+
+    fn hessian_structure(&self) -> Option<&[bool]> {
+        self.derivatives.structure.as_deref()
     }
 
     fn value(&self, x: &VarSlices<'_>) -> Result<f64, EvalError> {
+        let args = self.map.arguments(x);
         Ok((0..self.map.num_stages())
-            .map(|s| local_value(&self.function, &self.map.gather(x, s))[0])
+            .map(|s| local_value(&self.function, &self.map.gather(&args, s))[0])
             .sum())
     }
 
@@ -403,10 +458,12 @@ where
         for k in 0..out.len() {
             out.block(k).fill(0.0);
         }
+        let args = self.map.arguments(x);
+        let (values, ranges) = out.parts();
         for (s, stage) in self.map.stages.iter().enumerate() {
-            let (_, jacobian) = local_jacobian(&self.function, &self.map.gather(x, s));
+            let (_, jacobian) = local_jacobian(&self.function, &self.map.gather(&args, s));
             for i in 0..N {
-                out.block(self.map.sets[i])[stage[i]] += jacobian[(0, i)];
+                values[ranges[self.map.sets[i]].start + stage[i]] += jacobian[(0, i)];
             }
         }
         Ok(())
@@ -422,9 +479,10 @@ where
         out: &mut BlockValues<'_>,
     ) -> Result<(), EvalError> {
         let one = SVector::<f64, 1>::from_element(1.0);
+        let args = self.map.arguments(x);
         for s in 0..self.map.num_stages() {
-            let z = self.map.gather(x, s);
-            let hessian = match &self.seeds {
+            let z = self.map.gather(&args, s);
+            let hessian = match &self.derivatives.seeds {
                 Some(seeds) => local_weighted_hessian_columns(&self.function, &z, &one, seeds),
                 None => local_weighted_hessian(&self.function, &z, &one),
             };

@@ -52,6 +52,12 @@ impl<'a> BlockValues<'a> {
         &mut self.values[self.ranges[k].clone()]
     }
 
+    /// All value slots and the blocks' ranges in them, for a term that indexes its blocks
+    /// itself.
+    pub(crate) fn parts(&mut self) -> (&mut [f64], &[Range<usize>]) {
+        (self.values, self.ranges)
+    }
+
     /// Number of blocks.
     pub fn len(&self) -> usize {
         self.ranges.len()

@@ -2,8 +2,10 @@
 //! admissible heuristic of Sec. V-A / VIII.
 //!
 //! Every rule depends only on the orientation and the contact indices, so the problem tabulates
-//! them once per orientation in its window (state feasibility per contact pair, single-hand hold
-//! per contact, partner-alone hold per orientation) and expansion is table look-ups.
+//! them per orientation in its window (state feasibility per contact pair, single-hand hold per
+//! contact, partner-alone hold per orientation). The force rules solve a small balance problem
+//! each, so an entry is evaluated when the search first asks for it and kept: a search that
+//! explores a few nodes pays for a few orientations, not for the whole window.
 //!
 //! Costs (the Cartesian movement length, Sec. VIII):
 //! - rotation by one step `delta phi` moves both contact points along circular arcs about the
@@ -22,8 +24,9 @@
 //! bound still holds.
 
 use std::collections::HashSet;
+use std::sync::OnceLock;
 
-use dcm_model::{FrictionCone, PartnerModel, Pose, RigidObject};
+use dcm_model::{FrictionCone, PartnerModel, Pose, RigidObject, Wrench};
 use nalgebra::Vector2;
 
 use super::balance::{BalanceScale, PlacedCone};
@@ -55,6 +58,16 @@ struct PlacedContact {
     placed: PlacedCone,
 }
 
+/// What the rules need of one orientation.
+#[derive(Debug, Clone)]
+struct Orientation {
+    placed: Vec<PlacedContact>,
+    /// What both hands supply (rule 4).
+    carried: Wrench<f64>,
+    /// What a hand holding alone supplies (rules 3, 5).
+    required: Wrench<f64>,
+}
+
 /// The tabulated dyadic search problem.
 #[derive(Debug, Clone)]
 pub struct DyadicProblem {
@@ -63,10 +76,16 @@ pub struct DyadicProblem {
     phi_lo: i32,
     phi_hi: i32,
     n: usize,
-    /// Per orientation and contact pair: the first violated rule, if any.
-    verdict: Vec<Option<Violation>>,
-    /// Per orientation and contact: one hand holds alone (rules 3, 5).
-    holds_alone: Vec<bool>,
+    /// Per orientation: the contacts placed in the plane and the wrenches the hands supply.
+    orientations: Vec<Orientation>,
+    /// Per orientation and contact pair: the first violated rule, if any (evaluated on first
+    /// use).
+    verdict: Vec<OnceLock<Option<Violation>>>,
+    /// Per orientation and contact: one hand holds alone (rules 3, 5; evaluated on first use).
+    holds_alone: Vec<OnceLock<bool>>,
+    hold: HoldLimits,
+    max_normal: f64,
+    scale: BalanceScale,
     /// Per orientation: the partner holds alone.
     partner_alone: Vec<bool>,
     /// Per contact pair: the regrasp turns the normal little enough (rule b).
@@ -120,22 +139,24 @@ impl DyadicProblem {
             force: body.weight().max(1.0),
             length: longest,
         };
-        let limits = params.hand_limits;
         let centre = Vector2::new(params.centre[0], params.centre[1]);
 
-        let orientations = (phi_hi - phi_lo) as usize + 1;
-        let mut verdict = Vec::with_capacity(orientations * n * n);
-        let mut holds_alone = Vec::with_capacity(orientations * n);
-        let mut partner_alone = Vec::with_capacity(orientations);
+        let count = (phi_hi - phi_lo) as usize + 1;
+        let mut orientations = Vec::with_capacity(count);
+        let mut partner_alone = Vec::with_capacity(count);
         for index in phi_lo..=phi_hi {
             let phi = f64::from(index) * params.phi_step;
             let pose = Pose::new(centre.x, centre.y, phi);
+            // Both hands: the partner's torque drives the rotation through the node (rule 4).
+            // One hand: it holds the object still while the other swings, against that torque
+            // too when the planner asks (rules 3, 5).
+            let carried = held_wrench(body, partner, &pose);
             let required = if params.partner_torque_load {
                 held_wrench_with_torque(body, partner, &pose)
             } else {
-                held_wrench(body, partner, &pose)
+                carried
             };
-            let placed: Vec<PlacedContact> = contacts
+            let placed = contacts
                 .iter()
                 .map(|c| {
                     let lever = dcm_model::rotate(phi, c.point);
@@ -152,25 +173,12 @@ impl DyadicProblem {
                     }
                 })
                 .collect();
-            for left in &placed {
-                for right in &placed {
-                    verdict.push(state_verdict(
-                        left,
-                        right,
-                        &params,
-                        limits.as_ref(),
-                        &required,
-                        max_normal,
-                        scale,
-                    ));
-                }
-            }
-            holds_alone.extend(
-                placed
-                    .iter()
-                    .map(|c| single_contact_holds(&c.placed, &required, &hold)),
-            );
             partner_alone.push(partner_alone_holds(&required, hold.max_assist, tol));
+            orientations.push(Orientation {
+                placed,
+                carried,
+                required,
+            });
         }
 
         let mut turn_ok = Vec::with_capacity(n * n);
@@ -187,37 +195,72 @@ impl DyadicProblem {
             }
         }
 
-        let radius = |i: usize| contacts.get(i).map_or(0.0, |c| c.radius);
-        let feasible_min = verdict
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| v.is_none())
-            .map(|(k, _)| radius((k / n) % n) + radius(k % n))
-            .fold(f64::INFINITY, f64::min);
-        // No feasible state: any positive bound is admissible (nothing is reachable).
-        let kappa = if feasible_min.is_finite() {
-            feasible_min
-        } else {
-            2.0 * contacts
-                .iter()
-                .map(|c| c.radius)
-                .fold(f64::INFINITY, f64::min)
-        };
-
-        Ok(Self {
+        let mut problem = Self {
             params,
             contacts,
             phi_lo,
             phi_hi,
             n,
-            verdict,
-            holds_alone,
+            verdict: (0..count * n * n).map(|_| OnceLock::new()).collect(),
+            holds_alone: (0..count * n).map(|_| OnceLock::new()).collect(),
+            orientations,
+            hold,
+            max_normal,
+            scale,
             partner_alone,
             turn_ok,
             swing_cost,
-            kappa,
+            kappa: 0.0,
             goal,
             forbidden: HashSet::new(),
+        };
+        problem.kappa = problem.least_feasible_radius_sum();
+        Ok(problem)
+    }
+
+    /// The heuristic's slope: the least `|p_l| + |p_r|` over the feasible states of the window.
+    /// Pairs are tried in order of that sum, so each orientation evaluates the rules only up
+    /// to its first feasible pair.
+    fn least_feasible_radius_sum(&self) -> f64 {
+        let n = self.n;
+        let mut pairs: Vec<(f64, usize)> = (0..n * n)
+            .map(|k| (self.radius((k / n) as u16) + self.radius((k % n) as u16), k))
+            .collect();
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let feasible_min = (0..self.orientations.len())
+            .filter_map(|o| {
+                pairs
+                    .iter()
+                    .find(|&&(_, k)| self.pair_verdict(o * n * n + k).is_none())
+                    .map(|&(sum, _)| sum)
+            })
+            .fold(f64::INFINITY, f64::min);
+        // No feasible state: any positive bound is admissible (nothing is reachable).
+        if feasible_min.is_finite() {
+            feasible_min
+        } else {
+            2.0 * self
+                .contacts
+                .iter()
+                .map(|c| c.radius)
+                .fold(f64::INFINITY, f64::min)
+        }
+    }
+
+    /// The verdict of pair slot `k` (orientation, left, right), evaluated on first use.
+    fn pair_verdict(&self, k: usize) -> Option<Violation> {
+        *self.verdict[k].get_or_init(|| {
+            let n = self.n;
+            let o = &self.orientations[k / (n * n)];
+            state_verdict(
+                &o.placed[(k / n) % n],
+                &o.placed[k % n],
+                &self.params,
+                self.params.hand_limits.as_ref(),
+                &o.carried,
+                self.max_normal,
+                self.scale,
+            )
         })
     }
 
@@ -281,7 +324,7 @@ impl DyadicProblem {
     pub fn check_state(&self, state: &DyadicState) -> Result<(), Violation> {
         match self.pair_slot(state) {
             None => Err(Violation::OutsideWindow),
-            Some(k) => self.verdict[k].map_or(Ok(()), Err),
+            Some(k) => self.pair_verdict(k).map_or(Ok(()), Err),
         }
     }
 
@@ -302,7 +345,7 @@ impl DyadicProblem {
 
     fn feasible(&self, state: &DyadicState) -> bool {
         self.pair_slot(state)
-            .is_some_and(|k| self.verdict[k].is_none())
+            .is_some_and(|k| self.pair_verdict(k).is_none())
     }
 
     fn radius(&self, contact: u16) -> f64 {
@@ -312,7 +355,14 @@ impl DyadicProblem {
     }
 
     fn holds_alone(&self, orientation: usize, contact: u16) -> bool {
-        self.holds_alone[orientation * self.n + usize::from(contact)]
+        *self.holds_alone[orientation * self.n + usize::from(contact)].get_or_init(|| {
+            let o = &self.orientations[orientation];
+            single_contact_holds(
+                &o.placed[usize::from(contact)].placed,
+                &o.required,
+                &self.hold,
+            )
+        })
     }
 
     fn pair(&self, a: u16, b: u16) -> usize {

@@ -97,11 +97,14 @@ pub struct DyadicParams {
     pub centre: [f64; 2],
     /// The hands' reachable boxes; `None` = unlimited.
     pub hand_limits: Option<HandLimits>,
-    /// Rules 3-5: whether the hands must also resist the partner's rotational spring torque of
-    /// eq. 27 at rest, `K_phi (phi*_p - phi)`. Default false (the torque drives the rotation
-    /// toward the joint goal and is no load, see [`held_wrench`]). The bilevel planner sets it:
-    /// its inner level holds the object against exactly that torque, and with one hand in
-    /// contact a hold that ignores it is not one the inner level can realize.
+    /// Rules 3, 5: whether the hand that holds alone while the other swings must also resist
+    /// the partner's rotational spring torque of eq. 27 at rest, `K_phi (phi*_p - phi)`.
+    /// Default false (the torque drives the rotation toward the joint goal and is no load, see
+    /// [`held_wrench`]). The bilevel planner sets it: its inner level holds the object still
+    /// against exactly that torque during a regrasp, and a one-hand hold that ignores it is not
+    /// one the inner level can realize. Rule 4 (both hands) never counts it: through a
+    /// both-hands node the object keeps turning with the partner, and where it stops for a
+    /// regrasp the staying hand's rule is the binding one (two hands can do what one can).
     #[serde(default)]
     pub partner_torque_load: bool,
 }
