@@ -84,7 +84,6 @@ pub struct DyadicProblem {
     /// Per orientation and contact: one hand holds alone (rules 3, 5; evaluated on first use).
     holds_alone: Vec<OnceLock<bool>>,
     hold: HoldLimits,
-    max_normal: f64,
     scale: BalanceScale,
     /// Per orientation: the partner holds alone.
     partner_alone: Vec<bool>,
@@ -205,7 +204,6 @@ impl DyadicProblem {
             holds_alone: (0..count * n).map(|_| OnceLock::new()).collect(),
             orientations,
             hold,
-            max_normal,
             scale,
             partner_alone,
             turn_ok,
@@ -256,9 +254,8 @@ impl DyadicProblem {
                 &o.placed[(k / n) % n],
                 &o.placed[k % n],
                 &self.params,
-                self.params.hand_limits.as_ref(),
                 &o.carried,
-                self.max_normal,
+                self.hold.max_normal,
                 self.scale,
             )
         })
@@ -375,7 +372,6 @@ fn state_verdict(
     left: &PlacedContact,
     right: &PlacedContact,
     params: &DyadicParams,
-    limits: Option<&super::rules::HandLimits>,
     required: &dcm_model::Wrench<f64>,
     max_normal: f64,
     scale: BalanceScale,
@@ -386,6 +382,7 @@ fn state_verdict(
     if !hands_apart(&left.point, &right.point, params.min_hand_distance) {
         return Some(Violation::HandsTooClose);
     }
+    let limits = params.hand_limits.as_ref();
     if !within_reach(&left.point, limits.map(|l| &l.left)) {
         return Some(Violation::LeftOutOfReach);
     }
