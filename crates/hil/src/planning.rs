@@ -468,11 +468,6 @@ pub fn ends_at(plan: &Plan, goal: &PlanarPose, orientation_tol: f64, position_to
     })
 }
 
-/// Plans `inputs`, streaming and timing every segment, and joins the segments.
-pub fn run_inputs(inputs: &PlanInputs) -> Result<PlanRun, PlanningError> {
-    run_inputs_with(inputs, &mut PrimitiveLibrary::new())
-}
-
 /// Builds the bilevel loop's primitives for `inputs`, as the planner does once at start-up.
 pub fn prepare_library(inputs: &PlanInputs) -> Result<PrimitiveLibrary, PlanningError> {
     let mut library = PrimitiveLibrary::new();
@@ -482,9 +477,10 @@ pub fn prepare_library(inputs: &PlanInputs) -> Result<PrimitiveLibrary, Planning
     Ok(library)
 }
 
-/// [`run_inputs`] with the primitives of `library`, which gets them back (with any the stream
-/// had to build) unless the outer level fails before the first segment.
-pub fn run_inputs_with(
+/// Plans `inputs` on the primitives of `library`, streaming and timing every segment, and
+/// joins the segments. `library` gets its primitives back (with any the stream had to build)
+/// unless the outer level fails before the first segment.
+pub fn run_inputs(
     inputs: &PlanInputs,
     library: &mut PrimitiveLibrary,
 ) -> Result<PlanRun, PlanningError> {
@@ -550,7 +546,7 @@ pub fn run_plan(scenario: &Scenario) -> Result<PlanRun, PlanningError> {
     let inputs = inputs(scenario)?;
     let mut library = prepare_library(&inputs)?;
     let start_up = library.build_time();
-    let mut run = run_inputs_with(&inputs, &mut library)?;
+    let mut run = run_inputs(&inputs, &mut library)?;
     run.build_s += start_up.as_secs_f64();
     Ok(run)
 }

@@ -18,8 +18,7 @@ use dcm_search::DyadicTask;
 use serde::Serialize;
 
 use crate::planning::{
-    PlanInputs, PlanningError, feasible_starts, has_path, inputs, make_partner_follower,
-    run_inputs_with,
+    PlanInputs, PlanningError, feasible_starts, has_path, inputs, make_partner_follower, run_inputs,
 };
 
 /// The scenario the tasks are made from.
@@ -213,7 +212,7 @@ pub fn run_task(task: &BenchTask, library: &mut PrimitiveLibrary) -> TaskOutcome
         full_path_baseline_s: None,
         baseline_converged: None,
     };
-    let run = match run_inputs_with(&task.inputs, library) {
+    let run = match run_inputs(&task.inputs, library) {
         Ok(run) => run,
         Err(err) => {
             outcome.error = Some(err.to_string());
