@@ -80,8 +80,13 @@ impl HolmPrimitive {
     /// Replaces the task (object, partner, states, hand starts, time bound) without
     /// rebuilding the problem structure.
     pub fn set_task(&mut self, task: &Task) -> Result<(), HolmError> {
-        let object = RigidObject::new(task.object.clone())?;
-        self.transcription.apply(task)?;
+        // The planner sets a task per segment, nearly always on the same object.
+        let object = if task.object == self.task.object {
+            self.object.clone()
+        } else {
+            RigidObject::new(task.object.clone())?
+        };
+        self.transcription.apply(task, &object)?;
         self.task = task.clone();
         self.object = object;
         for hand in Hand::BOTH {

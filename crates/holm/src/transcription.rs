@@ -679,7 +679,7 @@ impl Transcription {
             constraint_names: names,
             chart,
         };
-        transcription.apply(task)?;
+        transcription.apply(task, &object)?;
         Ok(transcription)
     }
 
@@ -713,9 +713,10 @@ impl Transcription {
 
     /// Applies a task's parameters: object (outline, mass, inertia, mu), partner, start and
     /// goal states, hand starts and the total-time bound. Only values and bounds change.
-    pub fn apply(&mut self, task: &Task) -> Result<(), HolmError> {
+    /// `object` is the task's object, built by the caller (building one fits its outline,
+    /// which the caller needs too).
+    pub fn apply(&mut self, task: &Task, object: &RigidObject) -> Result<(), HolmError> {
         task.validate()?;
-        let object = RigidObject::new(task.object.clone())?;
         let outline: Arc<Outline> = Arc::new(object.outline().clone());
         let chart = if self.chart.outline() == object.outline() {
             self.chart.clone()
@@ -726,7 +727,7 @@ impl Transcription {
 
         for (c, handle) in self.velocity.iter().enumerate() {
             *self.composite.constraint_mut(*handle)?.function_mut() =
-                ObjectCollocation::component(c, self.layout.n, &object, &task.partner);
+                ObjectCollocation::component(c, self.layout.n, object, &task.partner);
         }
         self.composite
             .constraint_mut(self.total_time)?
