@@ -53,13 +53,6 @@ impl BitMatrix {
         count_union_portable(self.row(a), self.row(b))
     }
 
-    /// Makes `self` the empty `n x n` matrix, reusing its memory.
-    pub(crate) fn reset(&mut self, n: usize) {
-        self.words_per_row = n.div_ceil(64);
-        self.words.clear();
-        self.words.resize(self.words_per_row * n, 0);
-    }
-
     /// Copies `other` (same size) into `self` without reallocating.
     pub(crate) fn copy_from(&mut self, other: &BitMatrix) {
         self.words_per_row = other.words_per_row;

@@ -6,6 +6,7 @@ use crate::KktError;
 use crate::analysis::{Analysis, eliminate};
 use crate::bits::{BitMatrix, push_ones};
 use crate::buckets::Buckets;
+use crate::replay::{Factor, Plan};
 
 /// Bunch-Kaufman's `alpha = (1 + sqrt 17) / 8`, which minimises the worst-case element growth
 /// of the 2x2 pivoting rules.
@@ -15,7 +16,7 @@ const BUNCH_KAUFMAN_ALPHA: f64 = 0.640_388_203_202_208_4;
 const DENSE_TAIL_MIN: usize = 8;
 
 /// Adds the inertia of the symmetric 2x2 block `[a, b; b, c]` with determinant `det`.
-fn count_two(inertia: &mut Inertia, a: f64, c: f64, det: f64) {
+pub(crate) fn count_two(inertia: &mut Inertia, a: f64, c: f64, det: f64) {
     if det < 0.0 {
         inertia.positive += 1;
         inertia.negative += 1;
@@ -40,11 +41,21 @@ fn swap_symmetric(t: &mut [f64], m: usize, i: usize, j: usize) {
 }
 
 /// Marks a 1x1 pivot in a recorded step.
-const NO_PARTNER: usize = usize::MAX;
+pub(crate) const NO_PARTNER: usize = usize::MAX;
+
+/// The pivot threshold a recorded pivot must still pass for a replay to keep it (the dynamic
+/// choice picks pivots at `pivot_threshold`, 0.01 by default, and Bunch-Kaufman's rules).
+/// IPOPT's iterates move the barrier diagonal by orders of magnitude, so with 0.01 almost every
+/// replay broke at some pivot that had fallen to 1e-3..1e-4 of its column (98 of 100 on a
+/// Cnt2Cnt solve) and paid for the dynamic choice. At 1e-6, still 100 times stricter than
+/// IPOPT's own default for MA27 and MA57 (`ma27_pivtol` = `ma57_pivtol` = 1e-8), nine in ten
+/// replay to the end; IPOPT's iterative refinement of every search direction takes care of the
+/// larger growth the threshold admits. Table I's median iteration counts moved by at most one.
+const REPLAY_PIVOT_THRESHOLD: f64 = 1e-6;
 
 /// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
 /// its original row is taken as zero: the matrix is singular to working precision.
-const ZERO_PIVOT_RELATIVE: f64 = 1e-14;
+pub(crate) const ZERO_PIVOT_RELATIVE: f64 = 1e-14;
 
 /// Numbers of positive and negative eigenvalues (the factorization fails on a zero one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -65,7 +76,7 @@ enum Choice {
 /// One elimination step: its pivot node(s), the inverse of its `D` block and the range of its
 /// column(s) of `L` in the factor arrays.
 #[derive(Debug, Clone, Copy)]
-enum Step {
+pub(crate) enum Step {
     One {
         node: usize,
         inverse: f64,
@@ -80,36 +91,6 @@ enum Step {
         start: usize,
         end: usize,
     },
-}
-
-/// One sparse elimination step of a recorded factorization: its pivot, its 2x2 partner
-/// ([`NO_PARTNER`] for a 1x1 pivot) and the range of its column pattern in [`Symbolic::rows`].
-#[derive(Debug, Clone, Copy)]
-struct RecordedStep {
-    pivot: usize,
-    partner: usize,
-    start: usize,
-    end: usize,
-}
-
-/// The symbolic result of the last successful factorization, replayed by the next one without
-/// the elimination graph: IPOPT refactorizes one structure with slowly changing values, so the
-/// same pivots almost always pass Bunch-Kaufman's tests again, and their patterns are known.
-#[derive(Debug, Clone, Default)]
-struct Symbolic {
-    /// The graph of the structure it was recorded on (a replay on another is void).
-    structure: BitMatrix,
-    /// The sparse steps in elimination order.
-    steps: Vec<RecordedStep>,
-    /// Each step's column pattern (the active neighbours of its pivots), ascending.
-    rows: Vec<usize>,
-    /// The nodes left to the dense tail (those of the last step's pattern), empty if none.
-    tail: Vec<usize>,
-    /// The filled graph (the pattern of `L + L^T`): a superset of the active neighbours at
-    /// every step whose extra entries are still exact zeros, so the largest magnitude over
-    /// its active part is Bunch-Kaufman's column peak (ties to the lower row, as in
-    /// [`Factorization::column_peak`]).
-    filled: BitMatrix,
 }
 
 /// A reusable numeric factorization for matrices of one [`Analysis`].
@@ -141,8 +122,6 @@ pub struct Factorization {
     singles: Buckets,
     /// Failed nodes with a proposed 2x2 pivot, by that pivot's fill.
     pairs: Buckets,
-    /// True while pivots are chosen dynamically (the queues are maintained).
-    dynamic: bool,
     /// Nodes eliminated so far in this factorization.
     done: usize,
     /// Set when the remaining nodes form a clique: the rest is factorized densely.
@@ -161,11 +140,9 @@ pub struct Factorization {
     words: Vec<u64>,
     column: Vec<f64>,
     column2: Vec<f64>,
-    /// The last successful factorization's symbolic result, if any.
-    symbolic: Option<Symbolic>,
-    /// Steps before the dense tail in this factorization (all of them if it had none).
-    sparse_steps: usize,
-    /// Factorizations that replayed `symbolic` to the end, and those that fell back to the
+    /// The last dynamic factorization's elimination, replayed while its pivots stay stable.
+    plan: Plan,
+    /// Factorizations that replayed the plan to the end, and those that fell back to the
     /// dynamic choice because a replayed pivot failed.
     replays: usize,
     fallbacks: usize,
@@ -190,7 +167,6 @@ impl Factorization {
             two_by_two: vec![None; n],
             singles: Buckets::new(n, n),
             pairs: Buckets::new(n, n),
-            dynamic: false,
             done: 0,
             complete: false,
             tail_nodes: Vec::with_capacity(n),
@@ -206,8 +182,7 @@ impl Factorization {
             words: Vec::new(),
             column: Vec::with_capacity(n),
             column2: Vec::with_capacity(n),
-            symbolic: None,
-            sparse_steps: 0,
+            plan: Plan::default(),
             replays: 0,
             fallbacks: 0,
         }
@@ -292,7 +267,31 @@ impl Factorization {
             *self = Self::new(analysis).with_pivot_threshold(self.pivot_threshold);
         }
         self.inertia = None;
-        self.clear();
+        if self.plan.fits(analysis) {
+            let out = Factor {
+                steps: &mut self.steps,
+                rows: &mut self.rows,
+                first: &mut self.first,
+                second: &mut self.second,
+            };
+            if let Some(inertia) = self
+                .plan
+                .replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out)
+            {
+                self.replays += 1;
+                self.inertia = Some(inertia);
+                return Ok(inertia);
+            }
+            self.fallbacks += 1;
+        }
+        if self.dirty {
+            self.dense.fill(0.0);
+            self.dirty = false;
+        }
+        self.steps.clear();
+        self.rows.clear();
+        self.first.clear();
+        self.second.clear();
         self.scatter(analysis, values);
         let result = self.eliminate_all(analysis);
         if result.is_err() {
@@ -300,17 +299,19 @@ impl Factorization {
             self.steps.clear();
         }
         let inertia = result?;
+        self.zero_dense();
+        self.plan.record(analysis, &self.steps, &self.rows);
         self.inertia = Some(inertia);
         Ok(inertia)
     }
 
-    /// Factorizations that replayed the previous one's pivots and patterns to the end.
+    /// Factorizations that replayed the last dynamic one's pivots and patterns to the end.
     pub fn replays(&self) -> usize {
         self.replays
     }
 
-    /// Factorizations whose replay met a pivot that failed Bunch-Kaufman's tests (or was
-    /// zero) and that chose their pivots dynamically instead.
+    /// Factorizations whose replay met a pivot that failed the threshold test (or was zero)
+    /// and that chose their pivots dynamically instead.
     pub fn fallbacks(&self) -> usize {
         self.fallbacks
     }
@@ -328,154 +329,6 @@ impl Factorization {
         }
         self.eliminated.fill(false);
         self.active.fill(u64::MAX);
-    }
-
-    /// Records the sparse steps' pivots and patterns, the dense tail's nodes and the filled
-    /// graph of the successful factorization.
-    fn record_symbolic(&mut self, analysis: &Analysis) {
-        let mut symbolic = self.symbolic.take().unwrap_or_default();
-        symbolic.structure.copy_from(analysis.adjacency());
-        symbolic.steps.clear();
-        let mut rows_end = 0;
-        let sparse = self.sparse_steps.min(self.steps.len());
-        for step in &self.steps[..sparse] {
-            let (pivot, partner, start, end) = match *step {
-                Step::One {
-                    node, start, end, ..
-                } => (node, NO_PARTNER, start, end),
-                Step::Two {
-                    first,
-                    second,
-                    start,
-                    end,
-                    ..
-                } => (first, second, start, end),
-            };
-            symbolic.steps.push(RecordedStep {
-                pivot,
-                partner,
-                start,
-                end,
-            });
-            rows_end = end;
-        }
-        symbolic.rows.clear();
-        symbolic.rows.extend_from_slice(&self.rows[..rows_end]);
-        symbolic.tail.clear();
-        if sparse < self.steps.len() {
-            let last = symbolic.steps.last().map_or(0..0, |s| s.start..s.end);
-            symbolic.tail.extend_from_slice(&symbolic.rows[last]);
-        }
-        // The filled graph: each step's pivots with their pattern (and with each other), and
-        // the tail's clique.
-        let filled = &mut symbolic.filled;
-        filled.reset(self.n);
-        for step in &symbolic.steps {
-            for &i in &symbolic.rows[step.start..step.end] {
-                filled.set(step.pivot, i);
-                filled.set(i, step.pivot);
-                if step.partner != NO_PARTNER {
-                    filled.set(step.partner, i);
-                    filled.set(i, step.partner);
-                }
-            }
-            if step.partner != NO_PARTNER {
-                filled.set(step.pivot, step.partner);
-                filled.set(step.partner, step.pivot);
-            }
-        }
-        for &i in &symbolic.tail {
-            for &j in &symbolic.tail {
-                filled.set(i, j);
-            }
-            filled.clear(i, i);
-        }
-        self.symbolic = Some(symbolic);
-    }
-
-    /// Factorizes the scattered values with the recorded pivots and patterns, checking every
-    /// pivot with Bunch-Kaufman's rules as the dynamic choice would; false when one fails,
-    /// with the steps before it done.
-    fn replay(&mut self, symbolic: &Symbolic, inertia: &mut Inertia) -> Result<bool, KktError> {
-        for step in &symbolic.steps {
-            let accepted = match self.replay_bunch_kaufman(step.pivot, symbolic) {
-                Ok(Choice::One(q)) => step.partner == NO_PARTNER && q == step.pivot,
-                Ok(Choice::Two(a, b)) => a == step.pivot && b == step.partner,
-                Err(_) => false,
-            };
-            if !accepted {
-                return Ok(false);
-            }
-            self.neighbours.clear();
-            self.neighbours
-                .extend_from_slice(&symbolic.rows[step.start..step.end]);
-            if step.partner == NO_PARTNER {
-                self.update_one(step.pivot, inertia);
-                self.done += 1;
-            } else {
-                self.update_two(step.pivot, step.partner, inertia);
-                self.done += 2;
-            }
-            for &i in &self.neighbours {
-                self.column_max[i].0 = f64::NAN;
-            }
-        }
-        if !symbolic.tail.is_empty() {
-            self.neighbours.clear();
-            self.neighbours.extend_from_slice(&symbolic.tail);
-            self.factor_dense_tail(inertia)?;
-        }
-        Ok(true)
-    }
-
-    /// Brings the elimination graph to the state after the steps done so far (a replay that
-    /// stopped), as the dynamic eliminations would have left it.
-    fn rebuild_graph(&mut self, analysis: &Analysis) {
-        self.graph.copy_from(analysis.adjacency());
-        for s in 0..self.steps.len() {
-            match self.steps[s] {
-                Step::One {
-                    node, start, end, ..
-                } => {
-                    eliminate(
-                        &mut self.graph,
-                        node,
-                        &self.rows[start..end],
-                        &mut self.words,
-                    );
-                }
-                Step::Two { first, second, .. } => {
-                    self.pattern_two(first, second);
-                    self.merge_two(first, second);
-                }
-            }
-        }
-    }
-
-    /// [`Self::bunch_kaufman`] with the column peaks taken over the filled graph's active
-    /// part instead of the elimination graph.
-    fn replay_bunch_kaufman(&mut self, p: usize, symbolic: &Symbolic) -> Result<Choice, KktError> {
-        let (lambda, r) = self.filled_peak(p, symbolic);
-        self.bunch_kaufman_rules(p, lambda, r, |s| s.filled_peak(r, symbolic).0)
-    }
-
-    /// Column `q`'s largest magnitude over its active neighbours in the filled graph, and
-    /// its row; cached in `column_max` like [`Self::column_peak`], so that a dynamic choice
-    /// taking over finds the same cache.
-    fn filled_peak(&mut self, q: usize, symbolic: &Symbolic) -> (f64, usize) {
-        let cached = self.column_max[q];
-        if !cached.0.is_nan() {
-            return cached;
-        }
-        let active = symbolic
-            .filled
-            .row(q)
-            .iter()
-            .zip(&self.active)
-            .map(|(f, a)| f & a);
-        let (peak, row) = self.peak_over(q, active);
-        self.column_max[q] = (peak, row);
-        (peak, row)
     }
 
     /// The largest magnitude in column `q` over the rows given as set bits (word by word),
@@ -501,89 +354,57 @@ impl Factorization {
         (peak, row)
     }
 
-    /// Zeroes what the previous factorization left in the dense array.
-    fn clear(&mut self) {
-        if self.dirty {
-            self.dense.fill(0.0);
-            self.dirty = false;
-        } else {
-            for s in 0..self.steps.len() {
-                match self.steps[s] {
-                    Step::One {
-                        node, start, end, ..
-                    } => {
-                        self.zero(node, node);
-                        for k in start..end {
-                            self.zero(self.rows[k], node);
-                        }
+    /// Zeroes what the dynamic factorization's steps left in the dense array, so that it is
+    /// clean for the next one (a replay in between does not use it).
+    fn zero_dense(&mut self) {
+        for s in 0..self.steps.len() {
+            match self.steps[s] {
+                Step::One {
+                    node, start, end, ..
+                } => {
+                    self.zero(node, node);
+                    for k in start..end {
+                        self.zero(self.rows[k], node);
                     }
-                    Step::Two {
-                        first,
-                        second,
-                        start,
-                        end,
-                        ..
-                    } => {
-                        self.zero(first, first);
-                        self.zero(second, second);
-                        self.zero(first, second);
-                        for k in start..end {
-                            self.zero(self.rows[k], first);
-                            self.zero(self.rows[k], second);
-                        }
+                }
+                Step::Two {
+                    first,
+                    second,
+                    start,
+                    end,
+                    ..
+                } => {
+                    self.zero(first, first);
+                    self.zero(second, second);
+                    self.zero(first, second);
+                    for k in start..end {
+                        self.zero(self.rows[k], first);
+                        self.zero(self.rows[k], second);
                     }
                 }
             }
         }
-        self.steps.clear();
-        self.rows.clear();
-        self.first.clear();
-        self.second.clear();
     }
 
     /// Minimum degree among the acceptable pivots: each round takes the node of least current
     /// degree that has not failed Bunch-Kaufman's 1x1 tests since its column last changed, or
     /// a remembered 2x2 pivot if that creates less fill. A failed node is retried once an
     /// elimination touches it; every pivot is re-checked with fresh values before use.
-    ///
-    /// The previous factorization's steps are replayed first, while they pass the tests
-    /// (IPOPT refactorizes one structure with slowly changing values); the dynamic choice
-    /// takes over from the first one that fails.
     fn eliminate_all(&mut self, analysis: &Analysis) -> Result<Inertia, KktError> {
         let n = self.n;
         let mut inertia = Inertia::default();
         self.column_max.fill((f64::NAN, usize::MAX));
-        self.dynamic = false;
         self.done = 0;
         self.complete = false;
-        self.sparse_steps = usize::MAX;
-        if let Some(symbolic) = self
-            .symbolic
-            .take()
-            .filter(|s| s.structure == *analysis.adjacency())
-        {
-            let replayed = self.replay(&symbolic, &mut inertia);
-            self.symbolic = Some(symbolic);
-            if replayed? {
-                self.replays += 1;
-                return Ok(inertia);
-            }
-            self.fallbacks += 1;
-            self.rebuild_graph(analysis);
-        } else {
-            self.graph.copy_from(analysis.adjacency());
-        }
-        let mut remaining = n - self.done;
-        self.dynamic = true;
+        self.graph.copy_from(analysis.adjacency());
+        let mut remaining = n;
         self.failed.fill(false);
         self.two_by_two.fill(None);
         self.singles.clear();
         self.pairs.clear();
         for i in 0..n {
-            if !self.eliminated[i] {
-                self.degree[i] = self.graph.count_row(i);
-                self.singles.insert(i, self.degree[i]);
-            }
+            self.degree[i] = self.graph.count_row(i);
+            self.singles.insert(i, self.degree[i]);
         }
         while remaining > 0 {
             let (single, single_degree) = match self.singles.lowest() {
@@ -627,7 +448,6 @@ impl Factorization {
                 break;
             }
         }
-        self.record_symbolic(analysis);
         Ok(inertia)
     }
 
@@ -699,9 +519,6 @@ impl Factorization {
     fn touch_neighbours(&mut self, q: usize) {
         for &i in &self.neighbours {
             self.column_max[i].0 = f64::NAN;
-        }
-        if !self.dynamic {
-            return;
         }
         self.singles.remove(q);
         self.pairs.remove(q);
@@ -781,10 +598,8 @@ impl Factorization {
         self.pattern_two(p, r);
         self.update_two(p, r, inertia);
         self.merge_two(p, r);
-        if self.dynamic {
-            self.singles.remove(r);
-            self.pairs.remove(r);
-        }
+        self.singles.remove(r);
+        self.pairs.remove(r);
         self.touch_neighbours(p);
         self.note_elimination(2);
         2
@@ -874,7 +689,6 @@ impl Factorization {
     /// Bunch-Kaufman pivoting on a contiguous copy, and records the steps like sparse ones.
     fn factor_dense_tail(&mut self, inertia: &mut Inertia) -> Result<(), KktError> {
         let n = self.n;
-        self.sparse_steps = self.steps.len();
         self.tail_nodes.clear();
         self.tail_nodes.extend_from_slice(&self.neighbours);
         let m = self.tail_nodes.len();

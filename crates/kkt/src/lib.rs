@@ -7,16 +7,17 @@
 //! ([`Analysis`]); each numeric factorization ([`Factorization`]) picks its pivots by minimum
 //! degree among those that pass Bunch-Kaufman's 1x1/2x2 stability tests (a static order
 //! cannot work: the zero constraint block needs pivots that depend on the values), first
-//! replaying the previous factorization's pivots while they stay stable (with their recorded
-//! column patterns, so without the elimination graph's bookkeeping; the dynamic choice takes
-//! over, with identical results, at the first pivot that fails), and switches to a dense
+//! replaying the previous dynamic factorization's pivots and column patterns (without the
+//! elimination graph's bookkeeping) as long as every pivot passes a looser threshold test, and
+//! choosing afresh only when one fails. The dynamic choice switches to a dense
 //! Bunch-Kaufman once the remaining nodes form a clique. The inertia is that of the
 //! block-diagonal `D` (Sylvester's law), exact whenever no pivot is zero; a zero pivot reports
 //! the matrix singular, which IPOPT answers by regularizing.
 //!
-//! The factor works on a dense `n x n` array addressed through the sparse structure (only the
-//! entries of the filled graph are touched), which keeps the kernel simple for the systems it
-//! is meant for (up to [`MAX_DIMENSION`] rows) at `8 n^2` bytes of memory.
+//! The dynamic phase works on a dense `n x n` array addressed through the sparse structure
+//! (only the entries of the filled graph are touched), which keeps the kernel simple for the
+//! systems it is meant for (up to [`MAX_DIMENSION`] rows) at `8 n^2` bytes of memory. A replay
+//! needs only the recorded patterns and a dense column or two: it is left-looking.
 //!
 //! The crate is also built as a C library exporting the Pardiso 4 interface (`pardisoinit`,
 //! `pardiso`, phases 11/22/33 and -1, inertia in `iparm[21]`/`iparm[22]`), which IPOPT 3.11's
@@ -27,6 +28,7 @@ mod bits;
 mod buckets;
 mod factor;
 pub mod pardiso;
+mod replay;
 
 pub use analysis::Analysis;
 pub use factor::{Factorization, Inertia};

@@ -385,11 +385,12 @@ fn check_values(
     x
 }
 
-/// The second factorization of the same values replays the first one's pivots and patterns:
-/// it must give the very same factor (bit for bit: the same arithmetic in the same order),
-/// and after a small value change the replay must still be exact.
+/// The second factorization of the same values replays the first one's pivots and patterns
+/// (left-looking, so only the summation order differs): the same pattern of `L`, the same
+/// inertia and the same solution to rounding; after a small value change the replay must
+/// still be exact.
 #[test]
-fn refactorizations_replay_the_recorded_pivots_exactly() {
+fn refactorizations_replay_the_recorded_pivots() {
     let mut rng = Lcg(23);
     for (nx, m, shift) in [(60, 30, 0.0), (90, 45, -0.5), (80, 40, 0.5)] {
         let mut matrix = kkt(nx, m, shift, 0.0, &mut rng);
@@ -397,14 +398,20 @@ fn refactorizations_replay_the_recorded_pivots_exactly() {
         let mut factor = Factorization::new(&analysis);
         let b: Vec<f64> = (0..matrix.n).map(|_| rng.next()).collect();
         let mut solutions = Vec::new();
+        let mut shapes = Vec::new();
         for _ in 0..2 {
-            factor.factor(&analysis, &matrix.values).unwrap();
+            let inertia = factor.factor(&analysis, &matrix.values).unwrap();
             let mut x = b.clone();
             factor.solve(&mut x).unwrap();
             solutions.push(x);
+            shapes.push((inertia, factor.factor_entries(), factor.two_by_two_pivots()));
         }
         assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
-        assert_eq!(solutions[0], solutions[1]);
+        assert_eq!(shapes[0], shapes[1]);
+        let scale = solutions[0].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for (a, b) in solutions[0].iter().zip(&solutions[1]) {
+            assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+        }
         // IPOPT's next iterate: every value moves by a fraction of a percent.
         for v in &mut matrix.values {
             *v *= 1.0 + 1e-3 * rng.next();
@@ -438,8 +445,10 @@ fn an_unstable_replayed_pivot_falls_back_to_the_dynamic_choice() {
     assert_eq!((factor.replays(), factor.fallbacks()), (1, 1));
 }
 
-/// A replay through the dense tail: the tail's nodes are recorded and refactorized with the
-/// dense code's own pivoting.
+/// A replay through the dense tail: the tail's steps are recorded like sparse ones and
+/// replayed while they pass the threshold test. Made indefinite, the matrix needs other
+/// pivots (a fresh factorization takes 2x2 ones); whether the replay keeps the recorded ones
+/// or falls back, the inertia and the solution must be exact.
 #[test]
 fn replays_redo_the_dense_tail() {
     let mut rng = Lcg(31);
@@ -456,20 +465,22 @@ fn replays_redo_the_dense_tail() {
     let analysis = Analysis::new(n, &matrix.entries).unwrap();
     let mut factor = Factorization::new(&analysis);
     check_values(&mut factor, &analysis, &matrix, &mut rng);
-    // Now indefinite: the tail needs its 2x2 and swapped pivots; the one sparse pivot
-    // (diagonal >= 4, couplings <= 10) still passes the threshold test.
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+    assert_eq!(
+        factor.factor_entries() + factor.two_by_two_pivots(),
+        n * (n - 1) / 2
+    );
     for (k, &(i, j)) in matrix.entries.iter().enumerate() {
         if i != j {
             matrix.values[k] *= 10.0;
         }
     }
     check_values(&mut factor, &analysis, &matrix, &mut rng);
-    assert!(factor.two_by_two_pivots() > 0);
-    assert_eq!(
-        factor.factor_entries() + factor.two_by_two_pivots(),
-        n * (n - 1) / 2
-    );
-    assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+    assert_eq!(factor.replays() + factor.fallbacks(), 2);
+    let mut fresh = Factorization::new(&analysis);
+    fresh.factor(&analysis, &matrix.values).unwrap();
+    assert!(fresh.two_by_two_pivots() > 0);
 }
 
 /// A recorded factorization belongs to its structure: another structure of the same
@@ -487,4 +498,33 @@ fn another_structure_of_the_same_dimension_is_not_replayed() {
     assert_eq!((factor.replays(), factor.fallbacks()), (0, 0));
     check_values(&mut factor, &analyses[1], &second, &mut rng);
     assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+}
+
+/// Recorded 1x1 pivots that fell below the dynamic choice's threshold (0.01 of their column)
+/// but stay above the replay's are kept: with the Hessian block scaled by 1e-3 against the
+/// Jacobian, the refactorization replays to the end, with the inertia of a fresh dynamic
+/// factorization (which needs 2x2 pivots for it) and an accurate solution. Scaled by 1e-9,
+/// below the replay's threshold too, the replay falls back.
+#[test]
+fn a_replay_keeps_pivots_that_only_fell_below_the_dynamic_threshold() {
+    let mut rng = Lcg(41);
+    let nx = 60;
+    let mut matrix = kkt(nx, 30, 3.0, 0.0, &mut rng);
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!(factor.two_by_two_pivots(), 0);
+    let original = matrix.values.clone();
+    for (scale, replays, fallbacks) in [(1e-3, 1, 0), (1e-9, 1, 1)] {
+        for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+            let hessian = i < nx && j < nx;
+            matrix.values[k] = original[k] * if hessian { scale } else { 1.0 };
+        }
+        check_values(&mut factor, &analysis, &matrix, &mut rng);
+        assert_eq!((factor.replays(), factor.fallbacks()), (replays, fallbacks));
+        let mut fresh = Factorization::new(&analysis);
+        let inertia = fresh.factor(&analysis, &matrix.values).unwrap();
+        assert_eq!(factor.inertia(), Some(inertia));
+        assert!(fresh.two_by_two_pivots() > 0);
+    }
 }

@@ -53,9 +53,11 @@ pub(crate) fn ipopt_choice(solver: LinearSolver, n: usize, m: usize) -> Option<&
     }
 }
 
-/// Candidate files: the environment variable, else next to the running binary, where cargo
-/// puts the library: `target/<profile>/deps/` beside binaries in `target/<profile>/`,
-/// examples in `examples/` and tests in `deps/` itself.
+/// Candidate files: the environment variable, else where cargo puts the library for the
+/// running binary: `target/<profile>/deps/` beside binaries in `target/<profile>/`, examples
+/// in `examples/` and tests in `deps/` itself; else next to the binary (an installed layout).
+/// `deps/` comes first: building a binary refreshes the library there, while the copy in
+/// `target/<profile>/` is refreshed only by building `dcm-kkt` itself and may be stale.
 fn candidates() -> Vec<PathBuf> {
     if let Some(path) = std::env::var_os(KKT_LIBRARY_VARIABLE) {
         return vec![PathBuf::from(path)];
@@ -66,10 +68,11 @@ fn candidates() -> Vec<PathBuf> {
     else {
         return Vec::new();
     };
-    let mut dirs = vec![dir.clone(), dir.join("deps")];
+    let mut dirs = vec![dir.join("deps")];
     if let Some(parent) = dir.parent() {
         dirs.push(parent.join("deps"));
     }
+    dirs.push(dir);
     dirs.into_iter()
         .map(|d| d.join(dcm_kkt::LIBRARY_FILE_NAME))
         .collect()

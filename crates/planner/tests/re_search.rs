@@ -99,20 +99,30 @@ fn a_hand_landing_nearer_another_contact_makes_the_outer_level_search_from_there
         .filter(|&k| results[k].structure_changed)
         .collect();
     assert!(!changed.is_empty());
-    assert!(stream.re_searches() >= changed.len());
+    let mut followed = 0;
     for &k in &changed {
-        // The next segment comes from a newer search that starts at the node reached.
         let (r, next) = (&results[k], &results[k + 1]);
-        assert!(next.segment.search > r.segment.search);
-        let start = stream.paths()[next.segment.search].steps[0].state;
         let reached = r.reached_contacts.map(Option::unwrap);
-        assert_eq!([usize::from(start.left), usize::from(start.right)], reached);
         assert_ne!(
             reached,
             r.segment.goal_contacts.map(|c| c.index),
             "a change means another contact than planned"
         );
+        // The next segment comes from a newer search that starts at the node reached, unless
+        // no path from there avoids the transitions already found wanting: then the old path
+        // goes on from where the hands are (the join below checks the continuity).
+        if next.segment.search > r.segment.search {
+            followed += 1;
+            let start = stream.paths()[next.segment.search].steps[0].state;
+            assert_eq!([usize::from(start.left), usize::from(start.right)], reached);
+        }
     }
+    assert!(followed > 0);
+    assert_eq!(
+        stream.re_searches(),
+        followed + stream.rejected_attempts(),
+        "every re-search follows a change or a rejected transition"
+    );
     let whole = common::join(&results);
     let end = whole.knots.last().unwrap();
     assert!((end.pose.phi - FRAC_PI_2).abs() <= config.goal_tolerance.angle + 1e-7);
