@@ -43,15 +43,20 @@ fn swap_symmetric(t: &mut [f64], m: usize, i: usize, j: usize) {
 /// Marks a 1x1 pivot in a recorded step.
 pub(crate) const NO_PARTNER: usize = usize::MAX;
 
-/// The pivot threshold a recorded pivot must still pass for a replay to keep it (the dynamic
-/// choice picks pivots at `pivot_threshold`, 0.01 by default, and Bunch-Kaufman's rules).
-/// IPOPT's iterates move the barrier diagonal by orders of magnitude, so with 0.01 almost every
-/// replay broke at some pivot that had fallen to 1e-3..1e-4 of its column (98 of 100 on a
-/// Cnt2Cnt solve) and paid for the dynamic choice. At 1e-6, still 100 times stricter than
-/// IPOPT's own default for MA27 and MA57 (`ma27_pivtol` = `ma57_pivtol` = 1e-8), nine in ten
-/// replay to the end; IPOPT's iterative refinement of every search direction takes care of the
-/// larger growth the threshold admits. Table I's median iteration counts moved by at most one.
-const REPLAY_PIVOT_THRESHOLD: f64 = 1e-6;
+/// The threshold at which the dynamic choice accepts a 1x1 pivot: IPOPT's `ma57_pivtolmax`,
+/// the strictest it ever asks of MA27 or MA57. With MA57's own default of 0.01 the barrier
+/// diagonal of nearly fixed variables (1e-3..1e-7 of their Jacobian entries late in a solve)
+/// failed so many candidates that minimum degree ran out of acceptable ones: the orders it
+/// recorded cost up to 16 times the flops of the first (a Cnt&Cnt solve: 45 k multiply-adds at
+/// its first factorization, 720 k at some later ones).
+pub const DYNAMIC_PIVOT_THRESHOLD: f64 = 1e-4;
+
+/// The threshold a recorded pivot must still pass for a replay to keep it: IPOPT's default
+/// `ma27_pivtol` = `ma57_pivtol`. IPOPT's iterative refinement of every search direction takes
+/// care of the larger growth it admits (and perturbs the system when refinement fails). Keeping
+/// a pivot only while Bunch-Kaufman at the dynamic threshold chose it again made 98 of 100
+/// refactorizations of a Cnt2Cnt solve fall back to the dynamic choice.
+pub const REPLAY_PIVOT_THRESHOLD: f64 = 1e-8;
 
 /// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
 /// its original row is taken as zero: the matrix is singular to working precision.
@@ -140,18 +145,20 @@ pub struct Factorization {
     words: Vec<u64>,
     column: Vec<f64>,
     column2: Vec<f64>,
-    /// The last dynamic factorization's elimination, replayed while its pivots stay stable.
+    /// The cheapest elimination a dynamic factorization of this structure has recorded, and
+    /// the last one if it was dearer: replays try them in this order.
+    lean: Plan,
     plan: Plan,
-    /// Factorizations that replayed the plan to the end, and those that fell back to the
-    /// dynamic choice because a replayed pivot failed.
+    /// Factorizations that replayed a recorded elimination to the end, and those that fell
+    /// back to the dynamic choice because every recorded one met a failing pivot.
     replays: usize,
     fallbacks: usize,
 }
 
 impl Factorization {
     /// Work space for matrices of `analysis`, accepting a 1x1 pivot whose magnitude is at least
-    /// 0.01 times the largest entry of its column (MA57's default threshold; Bunch-Kaufman's
-    /// rules decide otherwise).
+    /// [`DYNAMIC_PIVOT_THRESHOLD`] times the largest entry of its column (Bunch-Kaufman's rules
+    /// decide otherwise).
     pub fn new(analysis: &Analysis) -> Self {
         let n = analysis.dimension();
         Self {
@@ -177,11 +184,12 @@ impl Factorization {
             first: Vec::new(),
             second: Vec::new(),
             inertia: None,
-            pivot_threshold: 0.01,
+            pivot_threshold: DYNAMIC_PIVOT_THRESHOLD,
             neighbours: Vec::with_capacity(n),
             words: Vec::new(),
             column: Vec::with_capacity(n),
             column2: Vec::with_capacity(n),
+            lean: Plan::default(),
             plan: Plan::default(),
             replays: 0,
             fallbacks: 0,
@@ -267,21 +275,23 @@ impl Factorization {
             *self = Self::new(analysis).with_pivot_threshold(self.pivot_threshold);
         }
         self.inertia = None;
-        if self.plan.fits(analysis) {
+        for plan in [&mut self.lean, &mut self.plan] {
+            if !plan.fits(analysis) {
+                continue;
+            }
             let out = Factor {
                 steps: &mut self.steps,
                 rows: &mut self.rows,
                 first: &mut self.first,
                 second: &mut self.second,
             };
-            if let Some(inertia) = self
-                .plan
-                .replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out)
-            {
+            if let Some(inertia) = plan.replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out) {
                 self.replays += 1;
                 self.inertia = Some(inertia);
                 return Ok(inertia);
             }
+        }
+        if self.lean.fits(analysis) {
             self.fallbacks += 1;
         }
         if self.dirty {
@@ -301,17 +311,21 @@ impl Factorization {
         let inertia = result?;
         self.zero_dense();
         self.plan.record(analysis, &self.steps, &self.rows);
+        if !self.lean.fits(analysis) || self.plan.cost() < self.lean.cost() {
+            std::mem::swap(&mut self.lean, &mut self.plan);
+            self.plan.clear();
+        }
         self.inertia = Some(inertia);
         Ok(inertia)
     }
 
-    /// Factorizations that replayed the last dynamic one's pivots and patterns to the end.
+    /// Factorizations that replayed a recorded dynamic one's pivots and patterns to the end.
     pub fn replays(&self) -> usize {
         self.replays
     }
 
-    /// Factorizations whose replay met a pivot that failed the threshold test (or was zero)
-    /// and that chose their pivots dynamically instead.
+    /// Factorizations whose replays each met a pivot that failed the threshold test (or was
+    /// zero) and that chose their pivots dynamically instead.
     pub fn fallbacks(&self) -> usize {
         self.fallbacks
     }

@@ -6,10 +6,11 @@
 //! MUMPS spends most of its time in per-call overhead. Here the structure is read once
 //! ([`Analysis`]); each numeric factorization ([`Factorization`]) picks its pivots by minimum
 //! degree among those that pass Bunch-Kaufman's 1x1/2x2 stability tests (a static order
-//! cannot work: the zero constraint block needs pivots that depend on the values), first
-//! replaying the previous dynamic factorization's pivots and column patterns (without the
-//! elimination graph's bookkeeping) as long as every pivot passes a looser threshold test, and
-//! choosing afresh only when one fails. The dynamic choice switches to a dense
+//! cannot work: the zero constraint block needs pivots that depend on the values). It first
+//! replays a recorded dynamic factorization's pivots and column patterns (without the
+//! elimination graph's bookkeeping): the cheapest one recorded on the structure, then the last
+//! one, as long as every pivot passes a looser threshold test; it chooses afresh only when
+//! both fail. The dynamic choice switches to a dense
 //! Bunch-Kaufman once the remaining nodes form a clique. The inertia is that of the
 //! block-diagonal `D` (Sylvester's law), exact whenever no pivot is zero; a zero pivot reports
 //! the matrix singular, which IPOPT answers by regularizing.
@@ -31,7 +32,7 @@ pub mod pardiso;
 mod replay;
 
 pub use analysis::Analysis;
-pub use factor::{Factorization, Inertia};
+pub use factor::{DYNAMIC_PIVOT_THRESHOLD, Factorization, Inertia, REPLAY_PIVOT_THRESHOLD};
 
 /// File name of the C library cargo builds from this crate (next to the binaries, in the
 /// target directory's `deps/`).

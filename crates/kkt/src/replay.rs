@@ -48,6 +48,8 @@ pub(crate) struct Plan {
     column: Vec<(usize, usize)>,
     /// The 2x2 block (or `[d, 0, 0]`) of every step, as factorized in this replay.
     blocks: Vec<[f64; 3]>,
+    /// Multiply-adds of a refactorization along the plan.
+    multiply_adds: usize,
     /// The largest magnitude in each row of `A`, for the zero-pivot test.
     row_scale: Vec<f64>,
     /// The current column(s) being formed, indexed by node; zero between steps.
@@ -154,6 +156,25 @@ impl Plan {
         self.work.resize(n, 0.0);
         self.work2.clear();
         self.work2.resize(n, 0.0);
+        self.multiply_adds = self
+            .steps
+            .iter()
+            .map(|s| {
+                let len = s.end - s.start;
+                let rank = if s.partner == NO_PARTNER { 1 } else { 2 };
+                rank * len * (len + 1) / 2
+            })
+            .sum();
+    }
+
+    /// Multiply-adds of a refactorization along the plan.
+    pub(crate) fn cost(&self) -> usize {
+        self.multiply_adds
+    }
+
+    /// Forgets the plan (it fits no structure until recorded again).
+    pub(crate) fn clear(&mut self) {
+        self.steps.clear();
     }
 
     /// True when the plan was recorded on this structure.

@@ -2,7 +2,9 @@
 //! eigenvalues, solutions by their residuals, and the Pardiso entry points as IPOPT calls them.
 
 use dcm_kkt::pardiso::{pardiso, pardisoinit};
-use dcm_kkt::{Analysis, Factorization, Inertia, KktError};
+use dcm_kkt::{
+    Analysis, DYNAMIC_PIVOT_THRESHOLD, Factorization, Inertia, KktError, REPLAY_PIVOT_THRESHOLD,
+};
 use nalgebra::{DMatrix, DVector};
 
 /// Deterministic numbers in [-1, 1).
@@ -500,11 +502,11 @@ fn another_structure_of_the_same_dimension_is_not_replayed() {
     assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
 }
 
-/// Recorded 1x1 pivots that fell below the dynamic choice's threshold (0.01 of their column)
-/// but stay above the replay's are kept: with the Hessian block scaled by 1e-3 against the
+/// Recorded 1x1 pivots that fell below the dynamic choice's threshold but stay above the
+/// replay's are kept: with the Hessian block scaled between the two thresholds against the
 /// Jacobian, the refactorization replays to the end, with the inertia of a fresh dynamic
-/// factorization (which needs 2x2 pivots for it) and an accurate solution. Scaled by 1e-9,
-/// below the replay's threshold too, the replay falls back.
+/// factorization (which needs 2x2 pivots for it) and an accurate solution. Scaled below the
+/// replay's threshold too, the replay falls back.
 #[test]
 fn a_replay_keeps_pivots_that_only_fell_below_the_dynamic_threshold() {
     let mut rng = Lcg(41);
@@ -515,7 +517,9 @@ fn a_replay_keeps_pivots_that_only_fell_below_the_dynamic_threshold() {
     check_values(&mut factor, &analysis, &matrix, &mut rng);
     assert_eq!(factor.two_by_two_pivots(), 0);
     let original = matrix.values.clone();
-    for (scale, replays, fallbacks) in [(1e-3, 1, 0), (1e-9, 1, 1)] {
+    let between = (REPLAY_PIVOT_THRESHOLD * DYNAMIC_PIVOT_THRESHOLD).sqrt();
+    let below = REPLAY_PIVOT_THRESHOLD * 1e-3;
+    for (scale, replays, fallbacks) in [(between, 1, 0), (below, 1, 1)] {
         for (k, &(i, j)) in matrix.entries.iter().enumerate() {
             let hessian = i < nx && j < nx;
             matrix.values[k] = original[k] * if hessian { scale } else { 1.0 };
@@ -527,4 +531,35 @@ fn a_replay_keeps_pivots_that_only_fell_below_the_dynamic_threshold() {
         assert_eq!(factor.inertia(), Some(inertia));
         assert!(fresh.two_by_two_pivots() > 0);
     }
+}
+
+/// The cheapest recorded elimination is replayed first: after values that need a dearer one
+/// (a zero Hessian diagonal, so 2x2 pivots), the first values come back and refactorize along
+/// the first, cheaper elimination again, without a dynamic choice.
+#[test]
+fn the_cheapest_recorded_elimination_is_tried_first() {
+    let mut rng = Lcg(43);
+    let nx = 60;
+    let mut matrix = kkt(nx, 30, 3.0, 0.0, &mut rng);
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    let (cheap, _) = factor.update_work();
+    let original = matrix.values.clone();
+    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+        if i == j && i < nx {
+            matrix.values[k] = 0.0;
+        }
+    }
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (0, 1));
+    let (dear, _) = factor.update_work();
+    assert!(dear > cheap, "{dear} vs {cheap}");
+    // The dearer one is the last recorded: a replay of the same values takes it.
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!(factor.update_work().0, dear);
+    matrix.values = original;
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (2, 1));
+    assert_eq!(factor.update_work().0, cheap);
 }
