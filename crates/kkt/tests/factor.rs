@@ -69,6 +69,20 @@ fn kkt(nx: usize, m: usize, shift: f64, delta_c: f64, rng: &mut Lcg) -> Sparse {
     Sparse { n, entries, values }
 }
 
+/// A full symmetric `n x n` matrix: diagonal entries from `diagonal`, the others uniform in
+/// `[-1, 1]`, drawn row by row.
+fn dense_matrix(n: usize, diagonal: impl Fn(&mut Lcg) -> f64, rng: &mut Lcg) -> Sparse {
+    let mut entries = Vec::new();
+    let mut values = Vec::new();
+    for i in 0..n {
+        for j in i..n {
+            entries.push((i, j));
+            values.push(if i == j { diagonal(rng) } else { rng.next() });
+        }
+    }
+    Sparse { n, entries, values }
+}
+
 fn reference_inertia(m: &DMatrix<f64>) -> Inertia {
     let eigen = m.clone().symmetric_eigen();
     Inertia {
@@ -122,20 +136,8 @@ fn kkt_systems_with_zero_constraint_block_get_exact_inertia_and_solutions() {
 fn dense_matrices_go_through_the_dense_tail() {
     let mut rng = Lcg(17);
     let n = 40;
-    let mut entries = Vec::new();
-    let mut values = Vec::new();
-    for i in 0..n {
-        for j in i..n {
-            entries.push((i, j));
-            // Small diagonal: most pivots need Bunch-Kaufman's 2x2 or swapped 1x1 rules.
-            values.push(if i == j {
-                0.01 * rng.next()
-            } else {
-                rng.next()
-            });
-        }
-    }
-    let matrix = Sparse { n, entries, values };
+    // Small diagonal: most pivots need Bunch-Kaufman's 2x2 or swapped 1x1 rules.
+    let matrix = dense_matrix(n, |rng| 0.01 * rng.next(), &mut rng);
     let factor = check(&matrix, &mut rng);
     // A full factor: every strictly lower entry is in L or in a 2x2 block of D.
     assert!(factor.two_by_two_pivots() > 0);
@@ -455,15 +457,7 @@ fn an_unstable_replayed_pivot_falls_back_to_the_dynamic_choice() {
 fn replays_redo_the_dense_tail() {
     let mut rng = Lcg(31);
     let n = 30;
-    let mut entries = Vec::new();
-    let mut values = Vec::new();
-    for i in 0..n {
-        for j in i..n {
-            entries.push((i, j));
-            values.push(if i == j { 5.0 + rng.next() } else { rng.next() });
-        }
-    }
-    let mut matrix = Sparse { n, entries, values };
+    let mut matrix = dense_matrix(n, |rng| 5.0 + rng.next(), &mut rng);
     let analysis = Analysis::new(n, &matrix.entries).unwrap();
     let mut factor = Factorization::new(&analysis);
     check_values(&mut factor, &analysis, &matrix, &mut rng);
