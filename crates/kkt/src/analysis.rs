@@ -102,6 +102,18 @@ impl Analysis {
         minimum_degree(&self.adjacency, self.n)
     }
 
+    /// The largest magnitude in each row of the matrix with `values` into `scales` (length
+    /// n): the scale of the zero-pivot test, the same for dynamic and replayed pivots.
+    pub(crate) fn row_scales(&self, values: &[f64], scales: &mut Vec<f64>) {
+        scales.clear();
+        scales.resize(self.n, 0.0);
+        for (&(hi, lo), &v) in self.entries.iter().zip(values) {
+            let (hi, lo) = (hi as usize, lo as usize);
+            scales[hi] = scales[hi].max(v.abs());
+            scales[lo] = scales[lo].max(v.abs());
+        }
+    }
+
     pub(crate) fn normalized_entries(&self) -> &[(u32, u32)] {
         &self.entries
     }

@@ -100,8 +100,8 @@ pub(crate) enum Step {
 
 /// A reusable numeric factorization for matrices of one [`Analysis`].
 ///
-/// Work arrays are allocated once; each [`Factorization::factor`] clears only the entries the
-/// previous factor touched.
+/// Work arrays are allocated once; a dynamic factorization zeroes the entries of the dense
+/// array it touched when it is done, so the next one starts from a clean array.
 #[derive(Debug, Clone)]
 pub struct Factorization {
     n: usize,
@@ -333,13 +333,10 @@ impl Factorization {
     /// Writes `values` into the (zeroed) dense array and their row scales; marks every node
     /// active.
     fn scatter(&mut self, analysis: &Analysis, values: &[f64]) {
-        self.row_scale.fill(0.0);
+        analysis.row_scales(values, &mut self.row_scale);
         for (&(hi, lo), &v) in analysis.normalized_entries().iter().zip(values) {
-            let (hi, lo) = (hi as usize, lo as usize);
-            let k = self.index(hi, lo);
+            let k = self.index(hi as usize, lo as usize);
             self.dense[k] += v;
-            self.row_scale[hi] = self.row_scale[hi].max(v.abs());
-            self.row_scale[lo] = self.row_scale[lo].max(v.abs());
         }
         self.eliminated.fill(false);
         self.active.fill(u64::MAX);

@@ -1,5 +1,5 @@
-//! Refactorization along a recorded elimination: the pivots and column patterns of the last
-//! dynamic factorization, redone left-looking for new values of the same structure.
+//! Refactorization along a recorded elimination: the pivots and column patterns of a dynamic
+//! factorization, redone left-looking for new values of the same structure.
 //!
 //! IPOPT factorizes one structure with slowly changing values dozens of times per solve, so
 //! the previous pivots usually stay acceptable. With the order and every column's pattern
@@ -196,42 +196,22 @@ impl Plan {
         out.rows.clear();
         out.first.clear();
         out.second.clear();
-        self.row_scale.clear();
-        self.row_scale.resize(analysis.dimension(), 0.0);
-        for (&(hi, lo), &v) in analysis.normalized_entries().iter().zip(values) {
-            let (hi, lo) = (hi as usize, lo as usize);
-            self.row_scale[hi] = self.row_scale[hi].max(v.abs());
-            self.row_scale[lo] = self.row_scale[lo].max(v.abs());
-        }
+        analysis.row_scales(values, &mut self.row_scale);
         self.blocks.clear();
         let mut inertia = Inertia::default();
         for s in 0..self.steps.len() {
             let step = self.steps[s];
             let pattern = step.start..step.end;
+            self.form_column(step.pivot, values, out.first, out.second, false);
             let accepted = if step.partner == NO_PARTNER {
-                self.form_column(step.pivot, values, out.first, out.second, false);
                 self.finish_one(step, threshold, &mut inertia)
             } else {
-                self.form_column(step.pivot, values, out.first, out.second, false);
                 self.form_column(step.partner, values, out.first, out.second, true);
                 self.finish_two(step, threshold, &mut inertia)
             };
-            let block = match accepted {
-                Some(block) => block,
-                None => {
-                    for k in pattern {
-                        let i = self.rows[k];
-                        self.work[i] = 0.0;
-                        self.work2[i] = 0.0;
-                    }
-                    for v in [step.pivot, step.partner] {
-                        if v != NO_PARTNER {
-                            self.work[v] = 0.0;
-                            self.work2[v] = 0.0;
-                        }
-                    }
-                    return None;
-                }
+            let Some(block) = accepted else {
+                self.clear_work(step);
+                return None;
             };
             self.blocks.push(block);
             let start = out.rows.len();
@@ -276,6 +256,22 @@ impl Plan {
             }
         }
         Some(inertia)
+    }
+
+    /// Zeroes the work vectors where `step`'s columns were formed (its pivots and pattern: by
+    /// the elimination property nothing else was written).
+    fn clear_work(&mut self, step: PlanStep) {
+        for k in step.start..step.end {
+            let i = self.rows[k];
+            self.work[i] = 0.0;
+            self.work2[i] = 0.0;
+        }
+        for v in [step.pivot, step.partner] {
+            if v != NO_PARTNER {
+                self.work[v] = 0.0;
+                self.work2[v] = 0.0;
+            }
+        }
     }
 
     /// Forms node `v`'s current column (rows eliminated with or after it) in `work`, or in
