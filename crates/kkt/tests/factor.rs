@@ -425,23 +425,39 @@ fn refactorizations_replay_the_recorded_pivots() {
     }
 }
 
+/// Primal nodes of [`convex_kkt_factorized`]'s system.
+const CONVEX_KKT_PRIMAL: usize = 60;
+
+/// A KKT system with a diagonally dominant Hessian block (60 primal nodes, 30 constraints)
+/// from seed `seed`, factorized and checked once: the generator, the matrix, its analysis
+/// and the factorization.
+fn convex_kkt_factorized(seed: u64) -> (Lcg, Sparse, Analysis, Factorization) {
+    let mut rng = Lcg(seed);
+    let matrix = kkt(CONVEX_KKT_PRIMAL, 30, 3.0, 0.0, &mut rng);
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    (rng, matrix, analysis, factor)
+}
+
+/// Zeroes the diagonal of the Hessian block of a [`convex_kkt_factorized`] system.
+fn zero_hessian_diagonal(matrix: &mut Sparse) {
+    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+        if i == j && i < CONVEX_KKT_PRIMAL {
+            matrix.values[k] = 0.0;
+        }
+    }
+}
+
 /// Zeroing the diagonal of W makes the recorded 1x1 pivots of the primal nodes fail
 /// Bunch-Kaufman's tests: the factorization falls back to the dynamic choice and must still
 /// find the inertia and solve; its result is recorded and replayed next.
 #[test]
 fn an_unstable_replayed_pivot_falls_back_to_the_dynamic_choice() {
-    let mut rng = Lcg(29);
-    let mut matrix = kkt(60, 30, 3.0, 0.0, &mut rng);
-    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
-    let mut factor = Factorization::new(&analysis);
-    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    let (mut rng, mut matrix, analysis, mut factor) = convex_kkt_factorized(29);
     assert_eq!((factor.replays(), factor.fallbacks()), (0, 0));
     assert_eq!(factor.two_by_two_pivots(), 0);
-    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
-        if i == j && i < 60 {
-            matrix.values[k] = 0.0;
-        }
-    }
+    zero_hessian_diagonal(&mut matrix);
     check_values(&mut factor, &analysis, &matrix, &mut rng);
     assert_eq!((factor.replays(), factor.fallbacks()), (0, 1));
     assert!(factor.two_by_two_pivots() > 0);
@@ -503,19 +519,14 @@ fn another_structure_of_the_same_dimension_is_not_replayed() {
 /// replay's threshold too, the replay falls back.
 #[test]
 fn a_replay_keeps_pivots_that_only_fell_below_the_dynamic_threshold() {
-    let mut rng = Lcg(41);
-    let nx = 60;
-    let mut matrix = kkt(nx, 30, 3.0, 0.0, &mut rng);
-    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
-    let mut factor = Factorization::new(&analysis);
-    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    let (mut rng, mut matrix, analysis, mut factor) = convex_kkt_factorized(41);
     assert_eq!(factor.two_by_two_pivots(), 0);
     let original = matrix.values.clone();
     let between = (REPLAY_PIVOT_THRESHOLD * DYNAMIC_PIVOT_THRESHOLD).sqrt();
     let below = REPLAY_PIVOT_THRESHOLD * 1e-3;
     for (scale, replays, fallbacks) in [(between, 1, 0), (below, 1, 1)] {
         for (k, &(i, j)) in matrix.entries.iter().enumerate() {
-            let hessian = i < nx && j < nx;
+            let hessian = i < CONVEX_KKT_PRIMAL && j < CONVEX_KKT_PRIMAL;
             matrix.values[k] = original[k] * if hessian { scale } else { 1.0 };
         }
         check_values(&mut factor, &analysis, &matrix, &mut rng);
@@ -532,19 +543,10 @@ fn a_replay_keeps_pivots_that_only_fell_below_the_dynamic_threshold() {
 /// the first, cheaper elimination again, without a dynamic choice.
 #[test]
 fn the_cheapest_recorded_elimination_is_tried_first() {
-    let mut rng = Lcg(43);
-    let nx = 60;
-    let mut matrix = kkt(nx, 30, 3.0, 0.0, &mut rng);
-    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
-    let mut factor = Factorization::new(&analysis);
-    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    let (mut rng, mut matrix, analysis, mut factor) = convex_kkt_factorized(43);
     let (cheap, _) = factor.update_work();
     let original = matrix.values.clone();
-    for (k, &(i, j)) in matrix.entries.iter().enumerate() {
-        if i == j && i < nx {
-            matrix.values[k] = 0.0;
-        }
-    }
+    zero_hessian_diagonal(&mut matrix);
     check_values(&mut factor, &analysis, &matrix, &mut rng);
     assert_eq!((factor.replays(), factor.fallbacks()), (0, 1));
     let (dear, _) = factor.update_work();
