@@ -412,32 +412,27 @@ mod tests {
         let mut making = built(PrimitiveKind::CntSw2Cnt);
         making.fix_contact(Hand::Right, 1.25).unwrap();
         // The bounds hold the contact coordinate of beta = 1.25, on every object.
-        let landing = |holm: &HolmPrimitive| {
+        let sigma_bounds = |holm: &HolmPrimitive| {
             let set = holm.transcription.composite.variables().set("sigma_right");
             let set = set.unwrap();
+            (set.lower()[0], set.upper()[0])
+        };
+        let landing = |holm: &HolmPrimitive| {
+            let (lower, upper) = sigma_bounds(holm);
             let chart = &holm.transcription.chart;
-            (chart.beta(set.lower()[0]), chart.beta(set.upper()[0]))
+            (chart.beta(lower), chart.beta(upper))
         };
         let (lower, upper) = landing(&making);
         assert!((lower - 1.25).abs() < 1e-12 && (upper - 1.25).abs() < 1e-12);
-        let sphere_sigma = making
-            .transcription
-            .composite
-            .variables()
-            .set("sigma_right");
-        let sphere_sigma = sphere_sigma.unwrap().lower()[0];
+        let (sphere_sigma, _) = sigma_bounds(&making);
         let primitive = making.primitive();
         making
             .set_task(&crate::benchmark::task(&primitive, 1).unwrap())
             .unwrap();
         let (lower, upper) = landing(&making);
         assert!((lower - 1.25).abs() < 1e-12 && (upper - 1.25).abs() < 1e-12);
-        let box_sigma = making
-            .transcription
-            .composite
-            .variables()
-            .set("sigma_right");
-        assert!((box_sigma.unwrap().lower()[0] - sphere_sigma).abs() > 1e-3);
+        let (box_sigma, _) = sigma_bounds(&making);
+        assert!((box_sigma - sphere_sigma).abs() > 1e-3);
         making.free_contact(Hand::Right, 1.0, 1.5).unwrap();
         assert!((landing(&making).1 - 1.5).abs() < 1e-12);
         assert!(making.free_contact(Hand::Right, 1.5, 1.0).is_err());
