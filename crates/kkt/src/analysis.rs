@@ -17,6 +17,10 @@ pub struct Analysis {
     entries: Vec<(u32, u32)>,
     /// Off-diagonal adjacency of the matrix graph.
     adjacency: BitMatrix,
+    /// For node `v`, `incident[incident_start[v]..incident_start[v + 1]]`: the input entries
+    /// in its row, so that one row's scale costs its entries, not the matrix's.
+    incident_start: Vec<usize>,
+    incident: Vec<usize>,
 }
 
 impl Analysis {
@@ -39,10 +43,13 @@ impl Analysis {
             // Both fit u32: n <= MAX_DIMENSION.
             normalized.push((hi as u32, lo as u32));
         }
+        let (incident_start, incident) = incidence(n, &normalized);
         Ok(Self {
             n,
             entries: normalized,
             adjacency,
+            incident_start,
+            incident,
         })
     }
 
@@ -114,6 +121,14 @@ impl Analysis {
         }
     }
 
+    /// The largest magnitude in row `node` of the matrix with `values`: entry `node` of
+    /// [`Self::row_scales`], for a test that needs the scale of few rows.
+    pub(crate) fn row_scale(&self, node: usize, values: &[f64]) -> f64 {
+        self.incident[self.incident_start[node]..self.incident_start[node + 1]]
+            .iter()
+            .fold(0.0_f64, |m, &k| m.max(values[k].abs()))
+    }
+
     pub(crate) fn normalized_entries(&self) -> &[(u32, u32)] {
         &self.entries
     }
@@ -136,6 +151,31 @@ impl Analysis {
         }
         fill
     }
+}
+
+/// The entries (indexes into `entries`) in each node's row, grouped by node (counting sort):
+/// the group starts and the concatenated groups.
+fn incidence(n: usize, entries: &[(u32, u32)]) -> (Vec<usize>, Vec<usize>) {
+    let mut start = vec![0; n + 1];
+    for &(hi, lo) in entries {
+        start[hi as usize + 1] += 1;
+        if hi != lo {
+            start[lo as usize + 1] += 1;
+        }
+    }
+    for v in 0..n {
+        start[v + 1] += start[v];
+    }
+    let mut incident = vec![0; start[n]];
+    let mut fill = start.clone();
+    for (k, &(hi, lo)) in entries.iter().enumerate() {
+        let nodes = if hi == lo { &[hi][..] } else { &[hi, lo][..] };
+        for &v in nodes {
+            incident[fill[v as usize]] = k;
+            fill[v as usize] += 1;
+        }
+    }
+    (start, incident)
 }
 
 /// Removes `p` from the graph and makes its `neighbours` a clique (`row` is scratch space).
@@ -192,6 +232,19 @@ mod tests {
         let mut sorted = order.clone();
         sorted.sort_unstable();
         assert_eq!(sorted, (0..n).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn one_row_scale_equals_the_row_scales() {
+        let entries = [(0, 0), (0, 2), (2, 0), (1, 1), (2, 1), (2, 2)];
+        let values = [1.0, -4.0, 0.5, -2.0, 3.0, 0.25];
+        let analysis = Analysis::new(3, &entries).unwrap();
+        let mut scales = Vec::new();
+        analysis.row_scales(&values, &mut scales);
+        assert_eq!(scales, [4.0, 3.0, 4.0]);
+        for (v, &scale) in scales.iter().enumerate() {
+            assert_eq!(analysis.row_scale(v, &values), scale);
+        }
     }
 
     #[test]

@@ -139,6 +139,8 @@ pub struct Factorization {
     rows: Vec<usize>,
     first: Vec<f64>,
     second: Vec<f64>,
+    /// The recorded elimination whose patterns `rows` holds (see [`Factor::patterns`]).
+    patterns: u64,
     inertia: Option<Inertia>,
     pivot_threshold: f64,
     neighbours: Vec<usize>,
@@ -183,6 +185,7 @@ impl Factorization {
             rows: Vec::new(),
             first: Vec::new(),
             second: Vec::new(),
+            patterns: 0,
             inertia: None,
             pivot_threshold: DYNAMIC_PIVOT_THRESHOLD,
             neighbours: Vec::with_capacity(n),
@@ -284,6 +287,7 @@ impl Factorization {
                 rows: &mut self.rows,
                 first: &mut self.first,
                 second: &mut self.second,
+                patterns: &mut self.patterns,
             };
             if let Some(inertia) = plan.replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out) {
                 self.replays += 1;
@@ -302,6 +306,7 @@ impl Factorization {
         self.rows.clear();
         self.first.clear();
         self.second.clear();
+        self.patterns = 0;
         self.scatter(analysis, values);
         let result = self.eliminate_all(analysis);
         if result.is_err() {
@@ -317,6 +322,12 @@ impl Factorization {
         }
         self.inertia = Some(inertia);
         Ok(inertia)
+    }
+
+    /// The cheapest recorded elimination, which replays try first.
+    #[cfg(test)]
+    pub(crate) fn lean_plan(&self) -> &Plan {
+        &self.lean
     }
 
     /// Factorizations that replayed a recorded dynamic one's pivots and patterns to the end.

@@ -18,7 +18,8 @@
 //! The dynamic phase works on a dense `n x n` array addressed through the sparse structure
 //! (only the entries of the filled graph are touched), which keeps the kernel simple for the
 //! systems it is meant for (up to [`MAX_DIMENSION`] rows) at `8 n^2` bytes of memory. A replay
-//! needs only the recorded patterns and a dense column or two: it is left-looking.
+//! needs only the recorded patterns: it forms each column in place and lets runs of steps with
+//! nested patterns (supernodes) update the later columns together.
 //!
 //! The crate is also built as a C library exporting the Pardiso 4 interface (`pardisoinit`,
 //! `pardiso`, phases 11/22/33 and -1, inertia in `iparm[21]`/`iparm[22]`), which IPOPT 3.11's

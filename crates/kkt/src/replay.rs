@@ -1,60 +1,101 @@
 //! Refactorization along a recorded elimination: the pivots and column patterns of a dynamic
-//! factorization, redone left-looking for new values of the same structure.
+//! factorization, redone for new values of the same structure.
 //!
 //! IPOPT factorizes one structure with slowly changing values dozens of times per solve, so
 //! the previous pivots usually stay acceptable. With the order and every column's pattern
-//! known, column `s` of `L` is its column of `A` minus the contributions of the earlier
-//! columns that have a row in it, gathered into one dense work vector (a few kilobytes, in
-//! the first-level cache) instead of Schur updates scattered over the `n x n` array of the
-//! dynamic phase. The flops are the same; the memory traffic is not.
+//! known, each column is formed in place: its entries of `A` and the updates of the earlier
+//! columns go straight to where its values wait for their step, through indexes computed once
+//! per recorded elimination, instead of Schur updates scattered over the `n x n` array of the
+//! dynamic phase.
+//!
+//! Consecutive steps whose patterns nest form a supernode: their columns share one row list,
+//! so once the last of them is done they update each later column together, one short dot
+//! product per row over the supernode's columns of `L` (kept row by row), instead of one pass
+//! per step. The columns of a supernode take the updates of its earlier columns the same way
+//! when their step comes.
+
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::analysis::Analysis;
 use crate::bits::BitMatrix;
 use crate::factor::{Inertia, NO_PARTNER, Step, ZERO_PIVOT_RELATIVE, count_two};
 
-/// One recorded step: its pivot, its 2x2 partner ([`NO_PARTNER`] for a 1x1 pivot) and the
-/// range of its pattern in [`Plan::rows`].
+/// One recorded step: its pivot, its 2x2 partner ([`NO_PARTNER`] for a 1x1 pivot), the
+/// range of its pattern in [`Plan::rows`], its supernode, the position of its (first) pivot
+/// among the supernode's columns, where its pivot's formed column starts in [`Plan::formed`]
+/// (its partner's follows) and whether it completes its supernode.
 #[derive(Debug, Clone, Copy)]
 struct PlanStep {
     pivot: usize,
     partner: usize,
     start: usize,
     end: usize,
+    supernode: usize,
+    column: usize,
+    formed: usize,
+    last: bool,
 }
 
-/// Where a node appears in an earlier step's pattern: the step, and the node's offset in
-/// [`Plan::rows`] (the pattern's rows from there on are the node and rows eliminated after it).
+impl PlanStep {
+    /// Its number of pivots.
+    fn rank(&self) -> usize {
+        if self.partner == NO_PARTNER { 1 } else { 2 }
+    }
+
+    /// Its number of pattern rows.
+    fn len(&self) -> usize {
+        self.end - self.start
+    }
+}
+
+/// Consecutive steps, each of whose patterns is the next one's pivots followed by the next
+/// one's pattern. Its rows, `Plan::lists[list..list + len]`, are its `width` pivots (its
+/// columns) in order, then the last step's pattern. Its columns of `L` and of `L D` (the
+/// formed columns, before scaling by `D^-1`) are kept row by row, `width` values a row, from
+/// `block` in [`Plan::lower`] and [`Plan::unscaled`]; the entries above the diagonal and a
+/// 2x2 pivot's coupling stay zero. `targets` is where the indexes of its updates of later
+/// columns start in [`Plan::targets`].
 #[derive(Debug, Clone, Copy)]
-struct Use {
-    step: usize,
-    offset: usize,
+struct Supernode {
+    list: usize,
+    len: usize,
+    width: usize,
+    block: usize,
+    targets: usize,
 }
 
-/// A recorded elimination (order, patterns sorted by elimination position, and the indexes
-/// the left-looking refactorization reads) and its work vectors.
+/// The identity of the next recorded elimination (0 stands for none).
+static NEXT_PLAN: AtomicU64 = AtomicU64::new(1);
+
+/// A recorded elimination (order, patterns sorted by elimination position, supernodes and
+/// the indexes a refactorization follows) and its work space.
+///
+/// Every node's formed column (its rows eliminated with or after it: itself, for the first
+/// pivot of a 2x2 step its partner, then its step's pattern) has a place in `formed`, from
+/// `formed_start[node]`; the places are zero between refactorizations.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Plan {
     /// The graph of the structure it was recorded on (a replay on another is void).
     structure: BitMatrix,
+    /// Its identity, new at every recording (see [`Factor::patterns`]).
+    id: u64,
     steps: Vec<PlanStep>,
     rows: Vec<usize>,
-    /// For node `v`, `uses[use_start[v]..use_start[v + 1]]`: the earlier steps with `v` in
-    /// their pattern.
-    use_start: Vec<usize>,
-    uses: Vec<Use>,
-    /// For node `v`, `column[column_start[v]..column_start[v + 1]]`: the entries of `A`
-    /// (row, index into the values) in column `v` whose row is eliminated with or after `v`.
-    column_start: Vec<usize>,
-    column: Vec<(usize, usize)>,
-    /// The 2x2 block (or `[d, 0, 0]`) of every step, as factorized in this replay.
-    blocks: Vec<[f64; 3]>,
+    supernodes: Vec<Supernode>,
+    /// The row lists of the supernodes, concatenated.
+    lists: Vec<usize>,
+    formed_start: Vec<usize>,
+    formed: Vec<f64>,
+    /// For every value of `A`, its place in `formed` (entries of one place are summed).
+    entry_places: Vec<u32>,
+    /// For every supernode, the places its updates go to: for each of its rows `q` after its
+    /// columns, those of rows `q..` in the formed column of row `q`'s node.
+    targets: Vec<u32>,
+    /// The supernodes' columns of `L` and `L D`, as factorized in this replay.
+    lower: Vec<f64>,
+    unscaled: Vec<f64>,
     /// Multiply-adds of a refactorization along the plan.
     multiply_adds: usize,
-    /// The largest magnitude in each row of `A`, for the zero-pivot test.
-    row_scale: Vec<f64>,
-    /// The current column(s) being formed, indexed by node; zero between steps.
-    work: Vec<f64>,
-    work2: Vec<f64>,
 }
 
 /// The output of a factorization, shared with the dynamic phase: the steps and their columns
@@ -64,6 +105,28 @@ pub(crate) struct Factor<'a> {
     pub rows: &'a mut Vec<usize>,
     pub first: &'a mut Vec<f64>,
     pub second: &'a mut Vec<f64>,
+    /// The plan whose patterns `rows` holds, with `second` zero at its 1x1 steps (0 for
+    /// none): its replays leave them as they are, the other writers set this.
+    pub patterns: &'a mut u64,
+}
+
+/// The matrix being refactorized, for the zero-pivot test.
+struct Values<'a> {
+    analysis: &'a Analysis,
+    values: &'a [f64],
+    /// [`ZERO_PIVOT_RELATIVE`] times the largest magnitude of all values: at least every
+    /// row's zero-pivot tolerance.
+    tolerance: f64,
+}
+
+impl Values<'_> {
+    /// True when the pivot `d` of node `v` is zero to working precision: at most
+    /// [`ZERO_PIVOT_RELATIVE`] times its row's scale, which is computed only when `d` is that
+    /// small against the largest value.
+    fn zero_pivot(&self, d: f64, v: usize) -> bool {
+        d.abs() <= self.tolerance
+            && d.abs() <= ZERO_PIVOT_RELATIVE * self.analysis.row_scale(v, self.values)
+    }
 }
 
 impl Plan {
@@ -72,10 +135,12 @@ impl Plan {
     pub(crate) fn record(&mut self, analysis: &Analysis, steps: &[Step], rows: &[usize]) {
         let n = analysis.dimension();
         self.structure.copy_from(analysis.adjacency());
+        self.id = NEXT_PLAN.fetch_add(1, Ordering::Relaxed);
         let mut position = vec![0; n];
+        let mut step_of = vec![0; n];
         let mut next = 0;
         self.steps.clear();
-        for step in steps {
+        for (s, step) in steps.iter().enumerate() {
             let (pivot, partner, start, end) = match *step {
                 Step::One {
                     node, start, end, ..
@@ -88,17 +153,22 @@ impl Plan {
                     ..
                 } => (first, second, start, end),
             };
-            position[pivot] = next;
-            next += 1;
-            if partner != NO_PARTNER {
-                position[partner] = next;
-                next += 1;
+            for v in [pivot, partner] {
+                if v != NO_PARTNER {
+                    position[v] = next;
+                    step_of[v] = s;
+                    next += 1;
+                }
             }
             self.steps.push(PlanStep {
                 pivot,
                 partner,
                 start,
                 end,
+                supernode: 0,
+                column: 0,
+                formed: 0,
+                last: false,
             });
         }
         self.rows.clear();
@@ -106,65 +176,105 @@ impl Plan {
         for step in &self.steps {
             self.rows[step.start..step.end].sort_unstable_by_key(|&i| position[i]);
         }
-        // Uses, grouped by node (counting sort).
-        self.use_start.clear();
-        self.use_start.resize(n + 1, 0);
-        for &i in &self.rows {
-            self.use_start[i + 1] += 1;
-        }
-        for v in 0..n {
-            self.use_start[v + 1] += self.use_start[v];
-        }
-        self.uses.clear();
-        self.uses
-            .resize(self.rows.len(), Use { step: 0, offset: 0 });
-        let mut fill = self.use_start.clone();
-        for (s, step) in self.steps.iter().enumerate() {
-            for offset in step.start..step.end {
-                let i = self.rows[offset];
-                self.uses[fill[i]] = Use { step: s, offset };
-                fill[i] += 1;
-            }
-        }
-        // A's entries, each in the column of its node eliminated first.
-        let entries = analysis.normalized_entries();
-        let owner = |&(hi, lo): &(u32, u32)| {
-            let (hi, lo) = (hi as usize, lo as usize);
-            if position[hi] < position[lo] {
-                (hi, lo)
-            } else {
-                (lo, hi)
-            }
+        self.group_supernodes();
+        self.lay_out_formed(n);
+        let places = Places {
+            plan: self,
+            position: &position,
+            step_of: &step_of,
         };
-        self.column_start.clear();
-        self.column_start.resize(n + 1, 0);
-        for entry in entries {
-            self.column_start[owner(entry).0 + 1] += 1;
-        }
-        for v in 0..n {
-            self.column_start[v + 1] += self.column_start[v];
-        }
-        self.column.clear();
-        self.column.resize(entries.len(), (0, 0));
-        let mut fill = self.column_start.clone();
-        for (k, entry) in entries.iter().enumerate() {
-            let (col, row) = owner(entry);
-            self.column[fill[col]] = (row, k);
-            fill[col] += 1;
-        }
-        self.work.clear();
-        self.work.resize(n, 0.0);
-        self.work2.clear();
-        self.work2.resize(n, 0.0);
+        let entry_places = places.entries(analysis);
+        let targets = places.targets();
+        self.entry_places = entry_places;
+        self.targets = targets;
         self.multiply_adds = self
             .steps
             .iter()
-            .map(|s| {
-                let len = s.end - s.start;
-                let rank = if s.partner == NO_PARTNER { 1 } else { 2 };
-                rank * len * (len + 1) / 2
-            })
+            .map(|s| s.rank() * s.len() * (s.len() + 1) / 2)
             .sum();
+    }
+
+    /// True when the sorted pattern of `previous` is `step`'s pivots followed by its pattern.
+    fn nests(&self, previous: PlanStep, step: PlanStep) -> bool {
+        let rank = step.rank();
+        let earlier = &self.rows[previous.start..previous.end];
+        earlier.len() == rank + step.len()
+            && earlier[0] == step.pivot
+            && (rank == 1 || earlier[1] == step.partner)
+            && earlier[rank..] == self.rows[step.start..step.end]
+    }
+
+    /// Groups the steps into supernodes (maximal runs whose patterns nest), lists their rows
+    /// and lays out their blocks.
+    fn group_supernodes(&mut self) {
+        self.supernodes.clear();
+        self.lists.clear();
+        let mut block = 0;
+        for s in 0..self.steps.len() {
+            let step = self.steps[s];
+            if s == 0 || !self.nests(self.steps[s - 1], step) {
+                if let Some(last) = self.supernodes.last() {
+                    block += last.len * last.width;
+                }
+                let list = self.lists.len();
+                self.lists.push(step.pivot);
+                if step.partner != NO_PARTNER {
+                    self.lists.push(step.partner);
+                }
+                self.lists
+                    .extend_from_slice(&self.rows[step.start..step.end]);
+                self.supernodes.push(Supernode {
+                    list,
+                    len: self.lists.len() - list,
+                    width: 0,
+                    block,
+                    targets: 0,
+                });
+            }
+            if s > 0 {
+                self.steps[s - 1].last = self.steps[s - 1].supernode != self.supernodes.len() - 1;
+            }
+            let index = self.supernodes.len() - 1;
+            let supernode = &mut self.supernodes[index];
+            self.steps[s].supernode = index;
+            self.steps[s].column = supernode.width;
+            supernode.width += step.rank();
+        }
+        if let Some(last) = self.supernodes.last() {
+            block += last.len * last.width;
+        }
+        if let Some(step) = self.steps.last_mut() {
+            step.last = true;
+        }
+        // Each row q after the columns updates the rows from q on (see `Places::targets`).
+        let mut targets = 0;
+        for supernode in &mut self.supernodes {
+            supernode.targets = targets;
+            let later = supernode.len - supernode.width;
+            targets += later * (later + 1) / 2;
+        }
+        self.lower.clear();
+        self.lower.resize(block, 0.0);
+        self.unscaled.clear();
+        self.unscaled.resize(block, 0.0);
+    }
+
+    /// Places every node's formed column in `formed` (zeroed), in step order.
+    fn lay_out_formed(&mut self, n: usize) {
+        self.formed_start.clear();
+        self.formed_start.resize(n, 0);
+        let mut next = 0;
+        for step in &mut self.steps {
+            step.formed = next;
+            self.formed_start[step.pivot] = next;
+            next += step.rank() + step.len();
+            if step.partner != NO_PARTNER {
+                self.formed_start[step.partner] = next;
+                next += 1 + step.len();
+            }
+        }
+        self.formed.clear();
+        self.formed.resize(next, 0.0);
     }
 
     /// Multiply-adds of a refactorization along the plan.
@@ -183,151 +293,178 @@ impl Plan {
     }
 
     /// Refactorizes `values` along the plan into `out`, testing every pivot with MA27/MA57's
-    /// threshold rule at `threshold`; `None` (with `out` partly written and the work vectors
+    /// threshold rule at `threshold`; `None` (with `out` partly written and the work space
     /// clean) at the first pivot that fails.
     pub(crate) fn replay(
         &mut self,
         analysis: &Analysis,
         values: &[f64],
         threshold: f64,
-        out: Factor<'_>,
+        mut out: Factor<'_>,
     ) -> Option<Inertia> {
+        // Every entry is written by its step (the patterns are laid out in step order), its
+        // pattern and a 1x1 step's zero second column only when `out` holds another plan's.
+        let len = self.rows.len();
+        let fresh = *out.patterns != self.id;
         out.steps.clear();
-        out.rows.clear();
-        out.first.clear();
-        out.second.clear();
-        analysis.row_scales(values, &mut self.row_scale);
-        self.blocks.clear();
+        out.first.resize(len, 0.0);
+        if fresh {
+            *out.patterns = 0;
+            out.rows.resize(len, 0);
+            out.second.resize(len, 0.0);
+        }
+        let mut largest = 0.0;
+        for (&place, &v) in self.entry_places.iter().zip(values) {
+            // SAFETY: `Places::of` checks every place against the length of `formed`.
+            unsafe { *self.formed.get_unchecked_mut(place as usize) += v };
+            largest = larger(largest, v.abs());
+        }
+        let matrix = Values {
+            analysis,
+            values,
+            tolerance: ZERO_PIVOT_RELATIVE * largest,
+        };
         let mut inertia = Inertia::default();
         for s in 0..self.steps.len() {
             let step = self.steps[s];
-            let pattern = step.start..step.end;
-            self.form_column(step.pivot, values, out.first, out.second, false);
-            let accepted = if step.partner == NO_PARTNER {
-                self.finish_one(step, threshold, &mut inertia)
+            let supernode = self.supernodes[step.supernode];
+            if step.column > 0 {
+                self.update_within(supernode, step, step.formed, step.column);
+            }
+            let kept = if step.partner == NO_PARTNER {
+                self.finish_one(step, threshold, &matrix, &mut inertia, &mut out, fresh)
             } else {
-                self.form_column(step.partner, values, out.first, out.second, true);
-                self.finish_two(step, threshold, &mut inertia)
+                if step.column > 0 {
+                    let partner = step.formed + 2 + step.len();
+                    self.update_within(supernode, step, partner, step.column + 1);
+                }
+                self.finish_two(step, threshold, &mut inertia, &mut out, fresh)
             };
-            let Some(block) = accepted else {
-                self.clear_work(step);
+            let Some(kept) = kept else {
+                self.formed.fill(0.0);
                 return None;
             };
-            self.blocks.push(block);
-            let start = out.rows.len();
-            debug_assert_eq!(start, step.start, "patterns are laid out in step order");
-            out.rows.extend_from_slice(&self.rows[pattern.clone()]);
-            if step.partner == NO_PARTNER {
-                let inverse = 1.0 / block[0];
-                for &i in &self.rows[pattern] {
-                    out.first.push(self.work[i] * inverse);
-                    out.second.push(0.0);
-                    self.work[i] = 0.0;
-                }
-                self.work[step.pivot] = 0.0;
-                out.steps.push(Step::One {
-                    node: step.pivot,
-                    inverse,
-                    start,
-                    end: out.rows.len(),
-                });
-            } else {
-                let [a, b, c] = block;
-                let det = a * c - b * b;
-                let inverse = [c / det, -b / det, a / det];
-                for &i in &self.rows[pattern] {
-                    let (c1, c2) = (self.work[i], self.work2[i]);
-                    out.first.push(c1 * inverse[0] + c2 * inverse[1]);
-                    out.second.push(c1 * inverse[1] + c2 * inverse[2]);
-                    self.work[i] = 0.0;
-                    self.work2[i] = 0.0;
-                }
-                for v in [step.pivot, step.partner] {
-                    self.work[v] = 0.0;
-                    self.work2[v] = 0.0;
-                }
-                out.steps.push(Step::Two {
-                    first: step.pivot,
-                    second: step.partner,
-                    inverse,
-                    start,
-                    end: out.rows.len(),
-                });
+            out.steps.push(kept);
+            if step.last {
+                self.update_later(supernode);
             }
         }
+        *out.patterns = self.id;
         Some(inertia)
     }
 
-    /// Zeroes the work vectors where `step`'s columns were formed (its pivots and pattern: by
-    /// the elimination property nothing else was written).
-    fn clear_work(&mut self, step: PlanStep) {
-        for k in step.start..step.end {
-            let i = self.rows[k];
-            self.work[i] = 0.0;
-            self.work2[i] = 0.0;
-        }
-        for v in [step.pivot, step.partner] {
-            if v != NO_PARTNER {
-                self.work[v] = 0.0;
-                self.work2[v] = 0.0;
+    /// Subtracts from the formed column at `start`, of the node at position `q` in
+    /// `supernode` (of `step`), the contributions of the supernode's columns before `step`:
+    /// its rows are the supernode's rows from `q` on.
+    fn update_within(&mut self, supernode: Supernode, step: PlanStep, start: usize, q: usize) {
+        let width = supernode.width;
+        let rows = supernode.block + q * width..supernode.block + supernode.len * width;
+        let count = supernode.len - q;
+        let formed = &mut self.formed[start..start + count];
+        let lower = &self.lower[rows.clone()];
+        let coefficients = &self.unscaled[rows.start..rows.start + step.column];
+        // SAFETY: `lower` holds the `count` rows of the supernode's `width` columns, and the
+        // targets `0..count` index `formed`.
+        unsafe {
+            match *coefficients {
+                [a] => subtract(formed, count, |r| r, lower, width, &[a]),
+                [a, b] => subtract(formed, count, |r| r, lower, width, &[a, b]),
+                _ => subtract_any(formed, count, |r| r, lower, width, coefficients),
             }
         }
     }
 
-    /// Forms node `v`'s current column (rows eliminated with or after it) in `work`, or in
-    /// `work2` if `second_column`: its entries of `A` minus `L(:, k) D_k L(v, k)^T` of every
-    /// earlier step `k` with `v` in its pattern (`first`, `second`: the columns of `L` so far).
-    fn form_column(
-        &mut self,
-        v: usize,
-        values: &[f64],
-        first: &[f64],
-        second: &[f64],
-        second_column: bool,
-    ) {
-        let work = if second_column {
-            &mut self.work2
-        } else {
-            &mut self.work
-        };
-        for &(row, k) in &self.column[self.column_start[v]..self.column_start[v + 1]] {
-            work[row] += values[k];
-        }
-        for u in &self.uses[self.use_start[v]..self.use_start[v + 1]] {
-            let step = self.steps[u.step];
-            let [a, b, c] = self.blocks[u.step];
-            let rows = &self.rows[u.offset..step.end];
-            let l1 = &first[u.offset..step.end];
-            if step.partner == NO_PARTNER {
-                let coefficient = a * l1[0];
-                for (&i, &l) in rows.iter().zip(l1) {
-                    // SAFETY: every row index is below n = work.len().
-                    unsafe { *work.get_unchecked_mut(i) -= l * coefficient };
-                }
-            } else {
-                let l2 = &second[u.offset..step.end];
-                let c1 = a * l1[0] + b * l2[0];
-                let c2 = b * l1[0] + c * l2[0];
-                for ((&i, &x), &y) in rows.iter().zip(l1).zip(l2) {
-                    // SAFETY: as above.
-                    unsafe { *work.get_unchecked_mut(i) -= x * c1 + y * c2 };
-                }
-            }
+    /// Subtracts the contributions of the completed `supernode` from the formed columns of
+    /// its later rows (with the supernode's width fixed where it is narrow).
+    fn update_later(&mut self, supernode: Supernode) {
+        match supernode.width {
+            1 => self.update_later_narrow::<1>(supernode),
+            2 => self.update_later_narrow::<2>(supernode),
+            3 => self.update_later_narrow::<3>(supernode),
+            4 => self.update_later_narrow::<4>(supernode),
+            _ => self.update_later_wide(supernode),
         }
     }
 
-    /// The 1x1 pivot of `step` from its formed column: its block if it passes the threshold
-    /// test, counted into `inertia`.
+    /// [`Self::update_later`] for a supernode of `W` columns.
+    fn update_later_narrow<const W: usize>(&mut self, supernode: Supernode) {
+        let (len, block) = (supernode.len, supernode.block);
+        let later = len - W;
+        let lower = &self.lower[block..block + len * W];
+        let unscaled = &self.unscaled[block..block + len * W];
+        let targets = &self.targets[supernode.targets..supernode.targets + later * (later + 1) / 2];
+        let mut at = 0;
+        for q in W..len {
+            let count = len - q;
+            // SAFETY: row q < len is in the block; the rows from W on take `len - q` targets
+            // each, `targets.len()` together.
+            let (coefficients, targets, lower) = unsafe {
+                (
+                    unscaled.get_unchecked(q * W..(q + 1) * W),
+                    targets.get_unchecked(at..at + count),
+                    lower.get_unchecked(q * W..),
+                )
+            };
+            let coefficients: &[f64; W] = coefficients.try_into().expect("W values");
+            // SAFETY: `lower` holds rows q..len of the block; every target is a place in
+            // `formed` (`Places::targets` finds each among its column's rows).
+            unsafe {
+                subtract(
+                    &mut self.formed,
+                    count,
+                    |r| targets[r] as usize,
+                    lower,
+                    W,
+                    coefficients,
+                );
+            }
+            at += count;
+        }
+    }
+
+    /// [`Self::update_later`] for a supernode of any width.
+    fn update_later_wide(&mut self, supernode: Supernode) {
+        let mut at = supernode.targets;
+        let width = supernode.width;
+        let end = supernode.block + supernode.len * width;
+        for q in width..supernode.len {
+            let count = supernode.len - q;
+            let row = supernode.block + q * width;
+            let targets = &self.targets[at..at + count];
+            // SAFETY: as in `update_later_narrow`.
+            unsafe {
+                subtract_any(
+                    &mut self.formed,
+                    count,
+                    |r| targets[r] as usize,
+                    &self.lower[row..end],
+                    width,
+                    &self.unscaled[row..row + width],
+                );
+            }
+            at += count;
+        }
+    }
+
+    /// The 1x1 pivot of `step` from its formed column, kept if it is not zero and passes the
+    /// threshold test, counted into `inertia`. The threshold test follows the keeping, whose
+    /// pass over the column finds its peak too; a failing pivot's column stays in `out` and
+    /// the blocks, which the abandoned replay does not read.
     fn finish_one(
-        &self,
+        &mut self,
         step: PlanStep,
         threshold: f64,
+        matrix: &Values<'_>,
         inertia: &mut Inertia,
-    ) -> Option<[f64; 3]> {
-        let d = self.work[step.pivot];
-        let lambda = self.peak(&self.work, step);
-        let tolerance = ZERO_PIVOT_RELATIVE * self.row_scale[step.pivot];
-        if d.abs() <= tolerance || d.abs() < threshold * lambda {
+        out: &mut Factor<'_>,
+        fresh: bool,
+    ) -> Option<Step> {
+        let d = self.formed[step.formed];
+        if matrix.zero_pivot(d, step.pivot) {
+            return None;
+        }
+        let (kept, lambda) = self.keep_one(step, d, out, fresh);
+        if d.abs() < threshold * lambda {
             return None;
         }
         if d > 0.0 {
@@ -335,26 +472,31 @@ impl Plan {
         } else {
             inertia.negative += 1;
         }
-        Some([d, 0.0, 0.0])
+        Some(kept)
     }
 
-    /// The 2x2 pivot of `step` from its two formed columns: its block if it is nonsingular
-    /// and passes the threshold test `|D^-1| (lambda_p, lambda_r)^T <= 1 / threshold`,
-    /// counted into `inertia`.
+    /// The 2x2 pivot of `step` from its two formed columns, kept if it is nonsingular and
+    /// passes the threshold test `|D^-1| (lambda_p, lambda_r)^T <= 1 / threshold`, counted
+    /// into `inertia`.
     fn finish_two(
-        &self,
+        &mut self,
         step: PlanStep,
         threshold: f64,
         inertia: &mut Inertia,
-    ) -> Option<[f64; 3]> {
-        let (p, r) = (step.pivot, step.partner);
-        let (a, b, c) = (self.work[p], self.work[r], self.work2[r]);
+        out: &mut Factor<'_>,
+        fresh: bool,
+    ) -> Option<Step> {
+        let (p, r) = (step.formed, step.formed + 2 + step.len());
+        let (a, b, c) = (self.formed[p], self.formed[p + 1], self.formed[r]);
         let det = a * c - b * b;
         let scale = a.abs().max(b.abs()).max(c.abs());
         if det.abs() <= ZERO_PIVOT_RELATIVE * scale * scale {
             return None;
         }
-        let (lambda_p, lambda_r) = (self.peak(&self.work, step), self.peak(&self.work2, step));
+        let peak = |column: &[f64]| column.iter().fold(0.0, |m, x| larger(m, x.abs()));
+        let len = step.len();
+        let lambda_p = peak(&self.formed[p + 2..p + 2 + len]);
+        let lambda_r = peak(&self.formed[r + 1..r + 1 + len]);
         let bound = det.abs() / threshold;
         if c.abs() * lambda_p + b.abs() * lambda_r > bound
             || b.abs() * lambda_p + a.abs() * lambda_r > bound
@@ -362,13 +504,417 @@ impl Plan {
             return None;
         }
         count_two(inertia, a, c, det);
-        Some([a, b, c])
+        Some(self.keep_two(step, [a, b, c], out, fresh))
     }
 
-    /// The largest magnitude of `work` over the pattern of `step`.
-    fn peak(&self, work: &[f64], step: PlanStep) -> f64 {
-        self.rows[step.start..step.end]
-            .iter()
-            .fold(0.0_f64, |m, &i| m.max(work[i].abs()))
+    /// Keeps the 1x1 pivot `d` of `step`: its column of `L` into `out` (with its pattern if
+    /// `fresh`) and, with the formed column, into its supernode's block; zeroes the formed
+    /// column; returns the step and the largest magnitude in its formed column (below the
+    /// pivot).
+    fn keep_one(
+        &mut self,
+        step: PlanStep,
+        d: f64,
+        out: &mut Factor<'_>,
+        fresh: bool,
+    ) -> (Step, f64) {
+        let inverse = 1.0 / d;
+        let supernode = self.supernodes[step.supernode];
+        let width = supernode.width;
+        let pattern = step.start..step.end;
+        let start = step.formed;
+        self.formed[start] = 0.0;
+        let formed = &mut self.formed[start + 1..start + 1 + step.len()];
+        // Row k of the pattern is row column + 1 + k of the supernode.
+        let block = supernode.block + (step.column + 1) * width + step.column;
+        assert!(step.len() == 0 || block + (step.len() - 1) * width < self.lower.len());
+        assert_eq!(self.lower.len(), self.unscaled.len());
+        let (lower, unscaled) = (&mut self.lower, &mut self.unscaled);
+        let mut lambda = 0.0;
+        for (k, (x, first)) in formed
+            .iter_mut()
+            .zip(&mut out.first[pattern.clone()])
+            .enumerate()
+        {
+            let x = std::mem::take(x);
+            lambda = larger(lambda, x.abs());
+            let l = x * inverse;
+            *first = l;
+            // SAFETY: inside the blocks by the assertions.
+            unsafe {
+                *lower.get_unchecked_mut(block + k * width) = l;
+                *unscaled.get_unchecked_mut(block + k * width) = x;
+            }
+        }
+        if fresh {
+            out.rows[pattern.clone()].copy_from_slice(&self.rows[pattern.clone()]);
+            out.second[pattern].fill(0.0);
+        }
+        let kept = Step::One {
+            node: step.pivot,
+            inverse,
+            start: step.start,
+            end: step.end,
+        };
+        (kept, lambda)
+    }
+
+    /// Keeps the accepted 2x2 pivot `[a, b, c]` of `step` like [`Self::keep_one`].
+    fn keep_two(
+        &mut self,
+        step: PlanStep,
+        [a, b, c]: [f64; 3],
+        out: &mut Factor<'_>,
+        fresh: bool,
+    ) -> Step {
+        let det = a * c - b * b;
+        let inverse = [c / det, -b / det, a / det];
+        let supernode = self.supernodes[step.supernode];
+        let width = supernode.width;
+        let (p, r) = (step.formed, step.formed + 2 + step.len());
+        self.formed[p..p + 2].fill(0.0);
+        self.formed[r] = 0.0;
+        let mut at = supernode.block + (step.column + 2) * width + step.column;
+        for (offset, k) in (step.start..step.end).enumerate() {
+            let c1 = std::mem::take(&mut self.formed[p + 2 + offset]);
+            let c2 = std::mem::take(&mut self.formed[r + 1 + offset]);
+            let (l1, l2) = (
+                c1 * inverse[0] + c2 * inverse[1],
+                c1 * inverse[1] + c2 * inverse[2],
+            );
+            if fresh {
+                out.rows[k] = self.rows[k];
+            }
+            out.first[k] = l1;
+            out.second[k] = l2;
+            self.lower[at..at + 2].copy_from_slice(&[l1, l2]);
+            self.unscaled[at..at + 2].copy_from_slice(&[c1, c2]);
+            at += width;
+        }
+        Step::Two {
+            first: step.pivot,
+            second: step.partner,
+            inverse,
+            start: step.start,
+            end: step.end,
+        }
+    }
+}
+
+/// The places of a plan's values in its formed columns, computed when it is recorded.
+struct Places<'a> {
+    plan: &'a Plan,
+    position: &'a [usize],
+    step_of: &'a [usize],
+}
+
+impl Places<'_> {
+    /// The place of row `row` in the formed column of `v` (`row` is `v`, its 2x2 partner or
+    /// in its step's pattern, which is sorted by elimination position).
+    fn of(&self, v: usize, row: usize) -> u32 {
+        let step = self.plan.steps[self.step_of[v]];
+        let start = self.plan.formed_start[v];
+        let offset = if row == v {
+            0
+        } else if v == step.pivot && row == step.partner {
+            1
+        } else {
+            let pattern = &self.plan.rows[step.start..step.end];
+            let index = pattern
+                .binary_search_by_key(&self.position[row], |&i| self.position[i])
+                .expect("the elimination puts every later neighbour in the pattern");
+            let leading = if v == step.pivot { step.rank() } else { 1 };
+            leading + index
+        };
+        let place = start + offset;
+        assert!(place < self.plan.formed.len());
+        // Fits u32: the formed columns hold at most n + n^2 values, n <= MAX_DIMENSION.
+        place as u32
+    }
+
+    /// The place of every value of `A`: in the column of its node eliminated first.
+    fn entries(&self, analysis: &Analysis) -> Vec<u32> {
+        (analysis.normalized_entries().iter())
+            .map(|&(hi, lo)| {
+                let (hi, lo) = (hi as usize, lo as usize);
+                if self.position[hi] < self.position[lo] {
+                    self.of(hi, lo)
+                } else {
+                    self.of(lo, hi)
+                }
+            })
+            .collect()
+    }
+
+    /// The places every supernode's updates go to (see [`Plan::targets`]), in supernode
+    /// order. The rows of a supernode from `q` on are among those of the formed column of
+    /// row `q`'s node (the elimination made them its neighbours), in the same order.
+    fn targets(&self) -> Vec<u32> {
+        let plan = self.plan;
+        let mut targets = Vec::with_capacity(plan.supernodes.last().map_or(0, |last| {
+            let later = last.len - last.width;
+            last.targets + later * (later + 1) / 2
+        }));
+        for supernode in &plan.supernodes {
+            let list = &plan.lists[supernode.list..supernode.list + supernode.len];
+            for q in supernode.width..supernode.len {
+                let v = list[q];
+                let step = plan.steps[self.step_of[v]];
+                // Fits u32: the formed columns hold at most n + n^2 values, n <= MAX_DIMENSION.
+                let start = plan.formed_start[v] as u32;
+                targets.push(start);
+                let mut rows = &list[q + 1..];
+                let leading = if v == step.pivot { step.rank() } else { 1 };
+                if leading == 2 && rows.first() == Some(&step.partner) {
+                    targets.push(start + 1);
+                    rows = &rows[1..];
+                }
+                let pattern = &plan.rows[step.start..step.end];
+                let mut k = 0;
+                for &row in rows {
+                    while pattern[k] != row {
+                        k += 1;
+                    }
+                    targets.push(start + (leading + k) as u32);
+                    k += 1;
+                }
+            }
+        }
+        targets
+    }
+}
+
+/// The larger of `m` and `x`, `m` if `x` is NaN like [`f64::max`]; cheaper than it since `m`
+/// is never NaN here.
+#[inline(always)]
+fn larger(m: f64, x: f64) -> f64 {
+    if x > m { x } else { m }
+}
+
+/// `formed[target(r)] -= lower[r * stride..][..width] . coefficients` for `r` in `0..count`,
+/// with `width` the length of `coefficients`, up to eight columns at a time.
+///
+/// # Safety
+///
+/// As for [`subtract`], with `width` for `W`.
+#[inline(always)]
+unsafe fn subtract_any(
+    formed: &mut [f64],
+    count: usize,
+    target: impl Fn(usize) -> usize + Copy,
+    lower: &[f64],
+    stride: usize,
+    coefficients: &[f64],
+) {
+    for (piece, part) in coefficients.chunks(8).enumerate() {
+        let lower = &lower[8 * piece..];
+        // SAFETY: a piece's rows lie within the rows of all `width` columns.
+        unsafe {
+            match part.len() {
+                1 => subtract(formed, count, target, lower, stride, fixed::<1>(part)),
+                2 => subtract(formed, count, target, lower, stride, fixed::<2>(part)),
+                3 => subtract(formed, count, target, lower, stride, fixed::<3>(part)),
+                4 => subtract(formed, count, target, lower, stride, fixed::<4>(part)),
+                5 => subtract(formed, count, target, lower, stride, fixed::<5>(part)),
+                6 => subtract(formed, count, target, lower, stride, fixed::<6>(part)),
+                7 => subtract(formed, count, target, lower, stride, fixed::<7>(part)),
+                _ => subtract(formed, count, target, lower, stride, fixed::<8>(part)),
+            }
+        }
+    }
+}
+
+/// `part` as an array of its known length `W`.
+#[inline(always)]
+fn fixed<const W: usize>(part: &[f64]) -> &[f64; W] {
+    part.try_into().expect("a piece of W columns")
+}
+
+/// [`subtract_any`] for `W` columns, whose coefficients stay in registers.
+///
+/// # Safety
+///
+/// `lower` holds the `count` rows, `stride` apart and `W` values each
+/// (`(count - 1) * stride + W <= lower.len()`), and every `target(r)` is an index of
+/// `formed`.
+#[inline(always)]
+unsafe fn subtract<const W: usize>(
+    formed: &mut [f64],
+    count: usize,
+    target: impl Fn(usize) -> usize,
+    lower: &[f64],
+    stride: usize,
+    coefficients: &[f64; W],
+) {
+    debug_assert!(count == 0 || (count - 1) * stride + W <= lower.len());
+    for r in 0..count {
+        // SAFETY: by the caller's promise.
+        unsafe {
+            let l = lower.get_unchecked(r * stride..r * stride + W);
+            let mut sum = l[0] * coefficients[0];
+            for k in 1..W {
+                sum += l[k] * coefficients[k];
+            }
+            *formed.get_unchecked_mut(target(r)) -= sum;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Factorization;
+
+    /// Deterministic numbers in [-1, 1).
+    fn numbers(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = (state.wrapping_mul(6_364_136_223_846_793_005))
+                .wrapping_add(1_442_695_040_888_963_407);
+            2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        }
+    }
+
+    /// The upper triangle of the symmetric `n x n` row-major `a` as entries and values.
+    fn upper(a: &[f64], n: usize) -> (Vec<(usize, usize)>, Vec<f64>) {
+        let entries: Vec<_> = (0..n).flat_map(|i| (i..n).map(move |j| (i, j))).collect();
+        let values = entries.iter().map(|&(i, j)| a[i * n + j]).collect();
+        (entries, values)
+    }
+
+    /// The relative residual `|A x - b| / (|A| |x| + |b|)` (max norms) of the factorization's
+    /// solution for a right-hand side of `seed`.
+    fn residual(factor: &mut Factorization, a: &[f64], n: usize, seed: u64) -> f64 {
+        let b: Vec<f64> = (0..n)
+            .map({
+                let mut next = numbers(seed);
+                move |_| next()
+            })
+            .collect();
+        let mut x = b.clone();
+        factor.solve(&mut x).unwrap();
+        let amax = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let r: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum::<f64>() - b[i])
+            .collect();
+        amax(&r) / (amax(a) * amax(&x) + amax(&b))
+    }
+
+    /// A dense matrix with a zero diagonal goes through Bunch-Kaufman's 2x2 pivots: its
+    /// elimination is one supernode (every pattern is the rest of the clique) with a 2x2
+    /// step after its first columns, and a refactorization of nearby values replays it to
+    /// the inertia of a fresh factorization and an accurate solution.
+    #[test]
+    fn a_supernode_takes_two_by_two_pivots_inside() {
+        let n = 12;
+        let mut next = numbers(3);
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in i + 1..n {
+                a[i * n + j] = next();
+                a[j * n + i] = a[i * n + j];
+            }
+        }
+        let (entries, mut values) = upper(&a, n);
+        let analysis = Analysis::new(n, &entries).unwrap();
+        let mut factor = Factorization::new(&analysis);
+        factor.factor(&analysis, &values).unwrap();
+        let plan = factor.lean_plan();
+        assert_eq!(plan.supernodes.len(), 1);
+        assert!(
+            (plan.steps.iter()).any(|s| s.partner != NO_PARTNER && s.column > 0),
+            "{:?}",
+            plan.steps
+        );
+        for (v, &(i, j)) in values.iter_mut().zip(&entries) {
+            *v *= 1.0 + 1e-3 * next();
+            a[i * n + j] = *v;
+            a[j * n + i] = *v;
+        }
+        let inertia = factor.factor(&analysis, &values).unwrap();
+        assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+        let fresh = Factorization::new(&analysis).factor(&analysis, &values);
+        assert_eq!(Ok(inertia), fresh);
+        let residual = residual(&mut factor, &a, n, 5);
+        assert!(residual < 1e-12, "relative residual {residual:e}");
+    }
+
+    /// A replay that meets a failing pivot in the middle of a supernode leaves its formed
+    /// columns zero: the dynamic factorization it falls back to is exact, and the plan still
+    /// replays the next values. Along the recorded order, the matrix is `L D L^T` for the
+    /// first half of the steps plus a trailing block whose first diagonal entry is far below
+    /// the threshold against its column.
+    #[test]
+    fn a_replay_failing_inside_a_supernode_leaves_its_work_space_clean() {
+        let n = 12;
+        let mut next = numbers(7);
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            a[i * n + i] = 20.0 + next();
+            for j in i + 1..n {
+                a[i * n + j] = next();
+                a[j * n + i] = a[i * n + j];
+            }
+        }
+        let (entries, values) = upper(&a, n);
+        let analysis = Analysis::new(n, &entries).unwrap();
+        let mut factor = Factorization::new(&analysis);
+        factor.factor(&analysis, &values).unwrap();
+        let plan = factor.lean_plan();
+        assert_eq!((plan.supernodes.len(), plan.steps.len()), (1, n));
+        let order: Vec<usize> = plan.steps.iter().map(|s| s.pivot).collect();
+        let failing = n / 2;
+        // In elimination order: the first `failing` columns of a unit lower L and signs D,
+        // then the trailing block.
+        let mut b = vec![0.0; n * n];
+        let l: Vec<f64> = (0..n * failing).map(|_| 0.5 * next()).collect();
+        for k in 0..failing {
+            let d = next().signum();
+            let column = |i: usize| {
+                if i == k {
+                    1.0
+                } else if i > k {
+                    l[i * failing + k]
+                } else {
+                    0.0
+                }
+            };
+            for i in k..n {
+                for j in k..n {
+                    b[i * n + j] += column(i) * d * column(j);
+                }
+            }
+        }
+        for i in failing..n {
+            b[i * n + i] += if i == failing { 1e-12 } else { 20.0 + next() };
+            for j in i + 1..n {
+                let v = next();
+                b[i * n + j] += v;
+                b[j * n + i] += v;
+            }
+        }
+        let mut permuted = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                permuted[order[i] * n + order[j]] = b[i * n + j];
+            }
+        }
+        let (_, failing_values) = upper(&permuted, n);
+        let inertia = factor.factor(&analysis, &failing_values).unwrap();
+        assert_eq!((factor.replays(), factor.fallbacks()), (0, 1));
+        assert!(factor.lean_plan().formed.iter().all(|&x| x == 0.0));
+        let eigenvalues =
+            nalgebra::DMatrix::from_row_slice(n, n, &permuted).symmetric_eigenvalues();
+        let negative = eigenvalues.iter().filter(|&&e| e < 0.0).count();
+        assert_eq!(
+            (inertia.positive, inertia.negative),
+            (n - negative, negative)
+        );
+        let residual_b = residual(&mut factor, &permuted, n, 11);
+        assert!(residual_b < 1e-12, "relative residual {residual_b:e}");
+        factor.factor(&analysis, &values).unwrap();
+        assert_eq!((factor.replays(), factor.fallbacks()), (1, 1));
+        let residual_a = residual(&mut factor, &a, n, 13);
+        assert!(residual_a < 1e-12, "relative residual {residual_a:e}");
     }
 }
