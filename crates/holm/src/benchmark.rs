@@ -209,15 +209,35 @@ pub fn strict_solver(hessian: HessianMode) -> IpoptSolver {
 pub struct DerivativeCheck {
     /// The checker ran on the second derivatives.
     pub ran: bool,
-    /// It detected no errors.
+    /// No entry missed its forward difference by [`DERIVATIVE_TOLERANCE`] (see
+    /// [`check_derivatives`]).
     pub passed: bool,
-    /// The first 20 entries it flagged (marked `*` in its log).
+    /// The first 20 entries that did, as the checker logged them.
     pub flagged: Vec<String>,
 }
 
-/// Runs IPOPT's second-order derivative checker on `nlp` at a generic point (the initial point
-/// perturbed by up to 0.1, every variable away from its bounds' kinks and from zero; steps of
-/// 1e-7) without iterating, logging to `log`, and reads its verdict from the log.
+/// Largest move of a variable from its initial value at the derivative checker's point.
+const CHECK_POINT_RADIUS: f64 = 0.1;
+
+/// The checker's forward-difference step, relative to `max(1, |x|)`.
+const CHECK_STEP: f64 = 1e-7;
+
+/// Largest accepted miss of an exact derivative against its forward difference: relative
+/// above magnitude 1, absolute below.
+pub const DERIVATIVE_TOLERANCE: f64 = 1e-4;
+
+/// Runs IPOPT's second-order derivative checker on `nlp` at a generic point (every variable
+/// moved from its initial value by up to [`CHECK_POINT_RADIUS`], off its bounds, by
+/// [`check_point`]) with steps of [`CHECK_STEP`], without iterating, logging to `log`, and
+/// reads its verdict from the log. The initial point is restored afterwards.
+///
+/// An entry fails when `|exact - difference| / max(|difference|, 1)` reaches
+/// [`DERIVATIVE_TOLERANCE`]: IPOPT 3.11's measure, under which these checks were written.
+/// IPOPT 3.14 divides by `max(|difference|, 1e-4)` instead, which makes the test relative
+/// down to entries of 1e-4, below what a forward difference resolves: on the box, entries of
+/// 1e-5..1e-2 missed by 1e-4..6e-4 relative, and by the step's truncation error (ten times
+/// more at ten times the step) or rounding error (quantized to one unit in the last place of
+/// the objective over the step). So the log's flagged entries are re-read with 3.11's measure.
 pub fn check_derivatives(nlp: &mut Composite, log: &Path) -> Result<DerivativeCheck, HolmError> {
     let path = log.to_str().ok_or_else(|| HolmError::InvalidInput {
         what: "derivative checker log",
@@ -226,25 +246,91 @@ pub fn check_derivatives(nlp: &mut Composite, log: &Path) -> Result<DerivativeCh
     let options = IpoptOptions::default()
         .max_iterations(0)
         .string("derivative_test", "second-order")
-        .number("derivative_test_perturbation", 1e-7)
-        .number("point_perturbation_radius", 0.1)
+        .number("derivative_test_perturbation", CHECK_STEP)
+        .number("derivative_test_tol", DERIVATIVE_TOLERANCE)
+        .number("point_perturbation_radius", 0.0)
         .string("output_file", path)
         .integer("file_print_level", 5);
-    IpoptSolver::new(options).solve(nlp)?;
+    let sets: Vec<(String, Vec<f64>)> = nlp
+        .variables()
+        .iter()
+        .map(|(set, _)| (set.name().to_owned(), set.initial().to_vec()))
+        .collect();
+    let mut offset = 0;
+    for (name, initial) in &sets {
+        let set = nlp.variables().set(name).expect("listed above");
+        let moved = check_point(initial, set.lower(), set.upper(), offset);
+        offset += initial.len();
+        nlp.variables_mut().set_initial(name, moved)?;
+    }
+    let solved = IpoptSolver::new(options).solve(nlp);
+    for (name, initial) in sets {
+        nlp.variables_mut().set_initial(&name, initial)?;
+    }
+    solved?;
     let text = std::fs::read_to_string(log).map_err(|e| HolmError::InvalidInput {
         what: "derivative checker log",
         reason: format!("{}: {e}", log.display()),
     })?;
+    let failed: Vec<String> = text
+        .lines()
+        .filter(|line| flagged_miss(line).is_some_and(|miss| miss >= DERIVATIVE_TOLERANCE))
+        .map(str::to_owned)
+        .collect();
     Ok(DerivativeCheck {
-        ran: text.contains("Starting derivative checker for second derivatives."),
-        passed: text.contains("No errors detected by derivative checker."),
-        flagged: text
-            .lines()
-            .filter(|l| l.contains('*'))
-            .take(20)
-            .map(str::to_owned)
-            .collect(),
+        ran: text.contains("Starting derivative checker for second derivatives"),
+        passed: failed.is_empty(),
+        flagged: failed.into_iter().take(20).collect(),
     })
+}
+
+/// The miss `|exact - difference| / max(|difference|, 1)` of a line the checker flagged,
+/// `* NAME = EXACT [v] ~ DIFFERENCE [ERROR]`; `None` for any other line.
+fn flagged_miss(line: &str) -> Option<f64> {
+    let (_, values) = line.strip_prefix('*')?.split_once('=')?;
+    let (exact, difference) = values.split_once('~')?;
+    let number = |text: &str| -> Option<f64> { text.split_whitespace().next()?.parse().ok() };
+    let (exact, difference) = (number(exact)?, number(difference)?);
+    Some((exact - difference).abs() / difference.abs().max(1.0))
+}
+
+/// The derivative checker's point for variables `first..` with `initial` values and bounds:
+/// each moved by up to [`CHECK_POINT_RADIUS`] along a fixed pseudo-random sequence (so the
+/// check is the same whichever IPOPT runs it), mirrored back inside a bound it would cross,
+/// and at the middle of an interval too narrow for that.
+///
+/// IPOPT's own random point (`point_perturbation_radius`) depends on its version's generator.
+fn check_point(initial: &[f64], lower: &[f64], upper: &[f64], first: usize) -> Vec<f64> {
+    initial
+        .iter()
+        .zip(lower.iter().zip(upper))
+        .enumerate()
+        .map(|(k, (&x, (&lo, &hi)))| {
+            let step = CHECK_POINT_RADIUS * unit_sample((first + k) as u64);
+            let moved = x + step;
+            let moved = if moved <= lo {
+                lo + step.abs()
+            } else if moved >= hi {
+                hi - step.abs()
+            } else {
+                moved
+            };
+            if moved > lo && moved < hi {
+                moved
+            } else {
+                0.5 * (lo + hi)
+            }
+        })
+        .collect()
+}
+
+/// A fixed pseudo-random number in `[-1, 1)` for index `k` (SplitMix64's mix of `k`).
+fn unit_sample(k: u64) -> f64 {
+    let mut z = k.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
 }
 
 /// Per-run measurement.
@@ -352,4 +438,37 @@ pub fn benchmark_primitive(kind: PrimitiveKind) -> Primitive {
         Hand::Left
     };
     Primitive::new(kind, hand)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_flagged_line_misses_by_its_error_relative_above_one_and_absolute_below() {
+        // Lines as IPOPT 3.14's checker writes them.
+        let small = "* grad_f[        117] = -5.0827709656350861e-05    ~ -5.0803805606847163e-05  [ 2.390e-04]";
+        let miss = flagged_miss(small).unwrap();
+        assert!((miss - 2.3904e-8).abs() < 1e-11, "{miss}");
+        let large = "*    73-th constr_hess[  119,  119] =  2.5e+00 v  ~  2.0e+00  [ 2.500e-01]";
+        assert_eq!(flagged_miss(large), Some(0.25));
+        let jacobian = "* jac_g [   77,  119] = 3.0e+00 v  ~ 3.0003e+00  [ 1.000e-04]";
+        assert!(flagged_miss(jacobian).unwrap() >= DERIVATIVE_TOLERANCE * 0.99);
+        assert_eq!(flagged_miss("  grad_f[  1] = 1.0 ~ 1.0"), None);
+        assert_eq!(flagged_miss("Starting derivative checker."), None);
+    }
+
+    #[test]
+    fn the_check_point_moves_every_variable_and_keeps_it_inside_its_bounds() {
+        let initial = [0.0, 0.0, 1.0, 5.0, 2.0];
+        let lower = [0.0, f64::NEG_INFINITY, 1.0, 0.0, 2.0];
+        let upper = [10.0, f64::INFINITY, 1.05, 5.0, 2.0 + 1e-9];
+        let moved = check_point(&initial, &lower, &upper, 3);
+        for (k, &x) in moved.iter().enumerate() {
+            assert!(x > lower[k] && x < upper[k], "{k}: {x}");
+            assert!((x - initial[k]).abs() <= CHECK_POINT_RADIUS, "{k}: {x}");
+            assert!(x != initial[k], "{k} did not move");
+        }
+        assert_eq!(moved, check_point(&initial, &lower, &upper, 3));
+    }
 }

@@ -22,8 +22,9 @@
 //! nested patterns (supernodes) update the later columns together.
 //!
 //! The crate is also built as a C library exporting the Pardiso 4 interface (`pardisoinit`,
-//! `pardiso`, phases 11/22/33 and -1, inertia in `iparm[21]`/`iparm[22]`), which IPOPT 3.11's
-//! `linear_solver pardiso` loads at run time ([`pardiso`]).
+//! `pardiso`, phases 11/22/33 and -1, inertia in `iparm[21]`/`iparm[22]`), which IPOPT's
+//! `linear_solver pardiso` loads at run time from the file its `pardisolib` option names
+//! ([`pardiso`]).
 
 mod analysis;
 mod bits;

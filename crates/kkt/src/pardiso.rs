@@ -1,8 +1,8 @@
-//! The Pardiso 4 C interface (the subset IPOPT 3.11's `PardisoSolverInterface` uses), so that
+//! The Pardiso 4 C interface (the subset IPOPT 3.14's `PardisoSolverInterface` uses), so that
 //! IPOPT's `linear_solver pardiso` runs [`Analysis`] and [`Factorization`].
 //!
-//! IPOPT's loader (`PardisoLoader.c`) opens the library, finds `pardiso_ipopt_newinterface`
-//! (which selects the Pardiso >= 4 signatures below) and calls:
+//! IPOPT opens the library named by its `pardisolib` option, requires
+//! `pardiso_ipopt_newinterface` (which selects the Pardiso >= 4 signatures below) and calls:
 //! - `pardisoinit` once per solver instance, which must clear the 64 handle slots `PT`;
 //! - `pardiso` with `MTYPE = -2` (real symmetric indefinite) on the upper triangle in one-based
 //!   compressed rows, in phase 11 (analysis), 22 (factorization: `IPARM[21]`/`IPARM[22]` are

@@ -25,8 +25,8 @@ use crate::solution::{IterationInfo, Solution, WarmStart};
 use crate::status::SolveStatus;
 use crate::trampolines::{self, SolveContext};
 
-/// Serialises IPOPT calls process-wide: Ipopt 3.11's MUMPS interface is not thread-safe, and a
-/// planner that solves from several threads must not corrupt it.
+/// Serialises IPOPT calls process-wide: sequential MUMPS (IPOPT's solver for large systems) is
+/// not thread-safe, and a planner that solves from several threads must not corrupt it.
 static IPOPT_LOCK: Mutex<()> = Mutex::new(());
 
 /// Bound pushes for a warm start: the previous solution already lies on its active bounds,
@@ -187,8 +187,13 @@ impl IpoptSolver {
         app.set("tol", &OptionValue::Num(o.tolerance))?;
         app.set("max_iter", &OptionValue::Int(o.max_iterations))?;
         app.set("hessian_approximation", &OptionValue::Str(hessian.into()))?;
-        if let Some(solver) = linear_solver::ipopt_choice(o.linear_solver, n, m) {
-            app.set("linear_solver", &OptionValue::Str(solver.into()))?;
+        // No timing of every sub-step: on small problems its clock calls cost up to a third
+        // of the solve; the wall time is measured around the solve instead.
+        app.set("timing_statistics", &OptionValue::Str("no".into()))?;
+        let (solver, library) = linear_solver::ipopt_choice(o.linear_solver, n, m);
+        app.set("linear_solver", &OptionValue::Str(solver.into()))?;
+        if let Some(path) = library {
+            app.set("pardisolib", &OptionValue::Str(path.display().to_string()))?;
         }
         if warm {
             app.set("warm_start_init_point", &OptionValue::Str("yes".into()))?;

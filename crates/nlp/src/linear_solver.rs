@@ -1,23 +1,20 @@
-//! The linear solver behind IPOPT's search direction: MUMPS (built into Debian's IPOPT) or
+//! The linear solver behind IPOPT's search direction: MUMPS (built into the project's IPOPT) or
 //! this workspace's `dcm-kkt`, which IPOPT loads at run time through its Pardiso interface.
 //!
-//! IPOPT 3.11's loader has no option for the library's path, and it exits the process if
-//! `linear_solver pardiso` is chosen and the library cannot be opened. So the library is
-//! loaded here first, by a path found at run time, with IPOPT's own `LSL_loadPardisoLib`; only
-//! if that succeeded is `linear_solver pardiso` ever passed to IPOPT. Otherwise MUMPS runs.
+//! IPOPT 3.14 opens the library named by its `pardisolib` option at the start of every solve
+//! and closes it at the end. The library is opened here first, once, by a path found at run
+//! time, and kept open for the process: so a missing or broken library is known before any
+//! solve (MUMPS then runs), and IPOPT's per-solve open and close find it already loaded
+//! instead of mapping and unmapping it every time.
 
-use std::ffi::{CString, c_char, c_int};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// Environment variable that names the `dcm-kkt` library file explicitly.
 pub const KKT_LIBRARY_VARIABLE: &str = "DCM_KKT_LIBRARY";
 
-unsafe extern "C" {
-    /// IPOPT's loader (PardisoLoader.c): opens `libname` and resolves the Pardiso symbols;
-    /// zero on success, otherwise a message in `msgbuf`.
-    fn LSL_loadPardisoLib(libname: *const c_char, msgbuf: *mut c_char, msglen: c_int) -> c_int;
-}
+/// The symbols IPOPT 3.14's Pardiso interface resolves in the library.
+const PARDISO_SYMBOLS: [&str; 3] = ["pardisoinit", "pardiso", "pardiso_ipopt_newinterface"];
 
 /// Which sparse symmetric-indefinite solver factorizes IPOPT's KKT systems.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -41,16 +38,22 @@ pub fn kkt_library() -> Result<&'static Path, &'static str> {
         .map_err(String::as_str)
 }
 
-/// The IPOPT option value for a problem with `n` variables and `m` constraints, whose KKT
-/// system has at most `n + 2 m` rows (x, the inequality slacks and both multiplier blocks).
-pub(crate) fn ipopt_choice(solver: LinearSolver, n: usize, m: usize) -> Option<&'static str> {
-    match solver {
-        LinearSolver::Mumps => None,
-        LinearSolver::Automatic => {
-            let rows = n.saturating_add(m.saturating_mul(2));
-            (rows <= dcm_kkt::MAX_DIMENSION && kkt_library().is_ok()).then_some("pardiso")
-        }
+/// IPOPT's `linear_solver` for a problem with `n` variables and `m` constraints, whose KKT
+/// system has at most `n + 2 m` rows (x, the inequality slacks and both multiplier blocks),
+/// and for `pardiso` the `pardisolib` file.
+pub(crate) fn ipopt_choice(
+    solver: LinearSolver,
+    n: usize,
+    m: usize,
+) -> (&'static str, Option<&'static Path>) {
+    let rows = n.saturating_add(m.saturating_mul(2));
+    if solver == LinearSolver::Automatic
+        && rows <= dcm_kkt::MAX_DIMENSION
+        && let Ok(path) = kkt_library()
+    {
+        return ("pardiso", Some(path));
     }
+    ("mumps", None)
 }
 
 /// Candidate files: the environment variable, else where cargo puts the library for the
@@ -83,30 +86,16 @@ fn load_kkt_library() -> Result<PathBuf, String> {
     let Some(path) = found else {
         return Err(format!("{} not found", dcm_kkt::LIBRARY_FILE_NAME));
     };
-    let name = CString::new(path.as_os_str().as_encoded_bytes())
-        .map_err(|_| format!("{} contains a NUL byte", path.display()))?;
-    let mut message = [0 as c_char; 512];
-    // SAFETY: name is NUL-terminated; the buffer's length is passed. IPOPT's loader keeps
-    // the handle for the process lifetime.
-    let rc = unsafe {
-        LSL_loadPardisoLib(
-            name.as_ptr(),
-            message.as_mut_ptr(),
-            (message.len() - 1) as c_int,
-        )
-    };
-    if rc == 0 {
-        Ok(path)
-    } else {
-        let bytes: Vec<u8> = message
-            .iter()
-            .take_while(|&&c| c != 0)
-            .map(|&c| c as u8)
-            .collect();
-        Err(format!(
-            "IPOPT could not load {}: {}",
-            path.display(),
-            String::from_utf8_lossy(&bytes)
-        ))
+    // SAFETY: the library is this workspace's `dcm-kkt`, whose initializers only set up Rust
+    // statics; it is never unloaded (the handle is leaked below).
+    let library = unsafe { libloading::Library::new(&path) }
+        .map_err(|e| format!("could not load {}: {e}", path.display()))?;
+    for symbol in PARDISO_SYMBOLS {
+        // SAFETY: only the symbol's presence is checked; nothing is called through it.
+        unsafe { library.get::<unsafe extern "C" fn()>(symbol.as_bytes()) }
+            .map_err(|e| format!("{} lacks `{symbol}`: {e}", path.display()))?;
     }
+    // Open for the rest of the process, under IPOPT's own opens and closes.
+    std::mem::forget(library);
+    Ok(path)
 }

@@ -310,7 +310,7 @@ fn derivative_checker_finds_no_errors() {
     for (name, mut problem) in [("hs071", hs071_composite()), ("pendulum", pendulum(PI).0)] {
         let log = derivative_check(&mut problem);
         assert!(
-            log.contains("Starting derivative checker for second derivatives."),
+            log.contains("Starting derivative checker for second derivatives"),
             "{name}: {log}"
         );
         assert!(

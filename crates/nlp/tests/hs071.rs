@@ -170,7 +170,7 @@ fn derivative_check(problem: &mut dyn SparseNlp) -> (String, Solution) {
 #[test]
 fn derivative_checker_accepts_hs071_derivatives() {
     let (log, solution) = derivative_check(&mut Hs071::default());
-    assert!(log.contains("Starting derivative checker for second derivatives."));
+    assert!(log.contains("Starting derivative checker for second derivatives"));
     assert!(
         log.contains("No errors detected by derivative checker."),
         "{log}"
