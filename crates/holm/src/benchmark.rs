@@ -442,7 +442,76 @@ pub fn benchmark_primitive(kind: PrimitiveKind) -> Primitive {
 
 #[cfg(test)]
 mod tests {
+    use dcm_nlp::compose::{
+        BlockValues, CompositeBuilder, ConstraintSet, JacobianBlock, VarSlices, VariableSet,
+    };
+    use dcm_nlp::{EvalError, SparsityPattern};
+
     use super::*;
+
+    /// `g = 2 x0 + x1`, written by hand with the Jacobian entry of `x0` scaled by `error`.
+    struct Linear {
+        error: f64,
+    }
+
+    impl ConstraintSet for Linear {
+        fn name(&self) -> &str {
+            "linear"
+        }
+        fn rows(&self) -> usize {
+            1
+        }
+        fn variables(&self) -> Vec<String> {
+            vec!["x".into()]
+        }
+        fn bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+            lower.fill(-10.0);
+            upper.fill(10.0);
+        }
+        fn values(&self, x: &VarSlices<'_>, g: &mut [f64]) -> Result<(), EvalError> {
+            let x = x.set(0);
+            g[0] = 2.0 * x[0] + x[1];
+            Ok(())
+        }
+        fn jacobian_blocks(&self) -> Vec<JacobianBlock> {
+            let pattern: SparsityPattern = [(0, 0), (0, 1)].into_iter().collect();
+            vec![JacobianBlock { var: 0, pattern }]
+        }
+        fn jacobian_values(
+            &self,
+            _x: &VarSlices<'_>,
+            out: &mut BlockValues<'_>,
+        ) -> Result<(), EvalError> {
+            out.block(0).copy_from_slice(&[2.0 * self.error, 1.0]);
+            Ok(())
+        }
+    }
+
+    fn linear_problem(error: f64) -> Composite {
+        let mut builder = CompositeBuilder::new();
+        let x = VariableSet::new("x", 2)
+            .with_initial(vec![0.5, -0.5])
+            .unwrap();
+        builder.add_variables(x).unwrap();
+        builder.add_constraint(Linear { error });
+        builder.build().unwrap()
+    }
+
+    #[test]
+    fn the_derivative_check_fails_a_wrong_jacobian_entry_and_passes_the_right_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("ipopt.log");
+        let mut problem = linear_problem(1.0);
+        let right = check_derivatives(&mut problem, &log).unwrap();
+        assert!(right.ran && right.passed, "{:?}", right.flagged);
+        let initial = problem.variables().set("x").unwrap().initial();
+        assert_eq!(initial, [0.5, -0.5], "the initial point is restored");
+        // 1% off on an entry of magnitude 2: a miss of 1e-2, far above the tolerance.
+        let wrong = check_derivatives(&mut linear_problem(1.01), &log).unwrap();
+        assert!(wrong.ran && !wrong.passed);
+        assert_eq!(wrong.flagged.len(), 1, "{:?}", wrong.flagged);
+        assert!(wrong.flagged[0].contains("jac_g"), "{:?}", wrong.flagged);
+    }
 
     #[test]
     fn a_flagged_line_misses_by_its_error_relative_above_one_and_absolute_below() {

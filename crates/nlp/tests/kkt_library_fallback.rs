@@ -1,6 +1,9 @@
 //! A `dcm-kkt` library that cannot serve IPOPT is refused with the reason, before any solve,
 //! and IPOPT solves with MUMPS instead. One test: the library is loaded once per process.
 
+mod common;
+
+use common::HS071_F_STAR;
 use dcm_nlp::{Hs071, IpoptOptions, IpoptSolver, KKT_LIBRARY_VARIABLE, SolveStatus, kkt_library};
 
 #[test]
@@ -25,7 +28,7 @@ fn a_library_without_the_pardiso_symbols_is_refused_and_mumps_solves() {
         .unwrap();
     assert_eq!(solution.status, SolveStatus::Success);
     assert!(
-        (solution.objective - 17.014017).abs() < 1e-5,
+        (solution.objective - HS071_F_STAR).abs() <= 1e-6,
         "{}",
         solution.objective
     );
