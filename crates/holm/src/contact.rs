@@ -11,8 +11,8 @@ use std::sync::Arc;
 
 use dcm_model::{FrictionCone, rotate};
 use dcm_nlp::compose::LocalFunction;
-use nalgebra::SVector;
-use num_dual::DualNum;
+use nalgebra::{SMatrix, SVector, Vector2};
+use num_dual::{Dual2_64, DualNum};
 
 use crate::chart::ContactChart;
 
@@ -51,5 +51,162 @@ impl LocalFunction<7, 3> for ConeWrench {
         let world = rotate(z[0], local);
         let moment = surface.point.x * local.y - surface.point.y * local.x;
         SVector::from([z[4] - world.x, z[5] - world.y, z[6] - moment])
+    }
+
+    /// By hand around the outline: the wrench is linear in `a1, a2` and in the rotation
+    /// `R(phi)`, so only the surface needs differentiating, in `sigma` alone ([`ConeParts`]).
+    fn hand_jacobian(&self, z: &SVector<f64, 7>) -> Option<(SVector<f64, 3>, SMatrix<f64, 3, 7>)> {
+        let parts = self.parts(z);
+        let force = parts.force.map(|f| f.re);
+        let world = parts.rotate(force);
+        let value = SVector::from([z[4] - world.x, z[5] - world.y, z[6] - parts.moment.re]);
+        let mut jacobian = SMatrix::<f64, 3, 7>::zeros();
+        let columns = [
+            parts.rotate_rate(force),
+            parts.rotate(parts.force.map(|f| f.v1)),
+            parts.rotate(parts.rays[0].map(|r| r.re)),
+            parts.rotate(parts.rays[1].map(|r| r.re)),
+        ];
+        for (j, column) in columns.iter().enumerate() {
+            jacobian[(0, j)] = -column.x;
+            jacobian[(1, j)] = -column.y;
+        }
+        jacobian[(2, 1)] = -parts.moment.v1;
+        jacobian[(2, 2)] = -parts.ray_moments[0].re;
+        jacobian[(2, 3)] = -parts.ray_moments[1].re;
+        for i in 0..3 {
+            jacobian[(i, 4 + i)] = 1.0;
+        }
+        Some((value, jacobian))
+    }
+
+    /// `-lambda . R(phi) F - lambda_tau (p x F)` plus linear terms, with `R'' = -R`.
+    fn hand_weighted_hessian(
+        &self,
+        z: &SVector<f64, 7>,
+        weights: &SVector<f64, 3>,
+    ) -> Option<SMatrix<f64, 7, 7>> {
+        let parts = self.parts(z);
+        let along = |v: Vector2<f64>| weights[0] * v.x + weights[1] * v.y;
+        let turned = |v: Vector2<f64>| along(parts.rotate(v));
+        let turning = |v: Vector2<f64>| along(parts.rotate_rate(v));
+        let tau = weights[2];
+        let mut hessian = SMatrix::<f64, 7, 7>::zeros();
+        let mut set = |i: usize, j: usize, value: f64| {
+            hessian[(i, j)] = value;
+            hessian[(j, i)] = value;
+        };
+        set(0, 0, turned(parts.force.map(|f| f.re)));
+        set(0, 1, -turning(parts.force.map(|f| f.v1)));
+        set(
+            1,
+            1,
+            -turned(parts.force.map(|f| f.v2)) - tau * parts.moment.v2,
+        );
+        for k in 0..2 {
+            set(0, 2 + k, -turning(parts.rays[k].map(|r| r.re)));
+            set(
+                1,
+                2 + k,
+                -turned(parts.rays[k].map(|r| r.v1)) - tau * parts.ray_moments[k].v1,
+            );
+        }
+        Some(hessian)
+    }
+}
+
+/// [`ConeWrench`] at one point, each quantity with its first and second derivative in
+/// `sigma` (second-order duals of one variable, three numbers per operation).
+struct ConeParts {
+    sin: f64,
+    cos: f64,
+    /// The force `F` in the object frame.
+    force: Vector2<Dual2_64>,
+    /// `dF / da_k`: [`FORCE_UNIT`] times each ray of the cone.
+    rays: [Vector2<Dual2_64>; 2],
+    /// The moment `p x F`.
+    moment: Dual2_64,
+    /// `d(p x F) / da_k`.
+    ray_moments: [Dual2_64; 2],
+}
+
+impl ConeWrench {
+    fn parts(&self, z: &SVector<f64, 7>) -> ConeParts {
+        let surface = self.chart.surface(Dual2_64::new(z[1], 1.0, 0.0));
+        let rays = FrictionCone::at(&surface, self.mu)
+            .rays()
+            .map(|ray| ray.map(|r| r * FORCE_UNIT));
+        let force = rays[0].zip_map(&rays[1], |r1, r2| r1 * z[2] + r2 * z[3]);
+        let cross = |u: &Vector2<Dual2_64>| surface.point.x * u.y - surface.point.y * u.x;
+        let (sin, cos) = z[0].sin_cos();
+        ConeParts {
+            sin,
+            cos,
+            moment: cross(&force),
+            ray_moments: [cross(&rays[0]), cross(&rays[1])],
+            force,
+            rays,
+        }
+    }
+}
+
+impl ConeParts {
+    /// `R(phi) v`.
+    fn rotate(&self, v: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(
+            self.cos * v.x - self.sin * v.y,
+            self.sin * v.x + self.cos * v.y,
+        )
+    }
+
+    /// `R'(phi) v`.
+    fn rotate_rate(&self, v: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(
+            -self.sin * v.x - self.cos * v.y,
+            self.cos * v.x - self.sin * v.y,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dcm_model::Shape;
+    use dcm_nlp::compose::hand_derivative_error;
+
+    #[test]
+    fn hand_derivatives_of_the_cone_wrench_match_its_duals_around_every_outline() {
+        let shapes = [
+            Shape::Sphere { radius: 0.265 },
+            Shape::Box {
+                width: 0.5,
+                height: 0.3,
+            },
+            Shape::Parallelogram {
+                width: 0.5,
+                height: 0.3,
+                skew: 0.4,
+            },
+        ];
+        let mut state = 11_u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        };
+        for shape in shapes {
+            let chart = Arc::new(ContactChart::new(&shape.outline().unwrap()).unwrap());
+            let family = ConeWrench { chart, mu: 0.5 };
+            // Whole turns of sigma, so every corner of the outline is crossed.
+            for i in 0..400 {
+                let mut z = SVector::<f64, 7>::from_fn(|_, _| 30.0 * next());
+                z[0] = 4.0 * next();
+                z[1] = -7.0 + 14.0 * i as f64 / 400.0 + 0.01 * next();
+                let weights = SVector::<f64, 3>::from_fn(|_, _| 5.0 * next());
+                let error = hand_derivative_error(&family, &z, &weights).expect("written by hand");
+                assert!(error < 1e-10, "{shape:?} at {z:?}: {error:e}");
+            }
+        }
     }
 }

@@ -6,7 +6,7 @@
 
 use dcm_model::{PartnerModel, RigidObject};
 use dcm_nlp::compose::LocalFunction;
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 use num_dual::DualNum;
 
 /// Trapezoidal rule `q_{i+1} - q_i - h/2 (qd_i + qd_{i+1}) = 0` for one scalar coordinate;
@@ -112,6 +112,87 @@ impl LocalFunction<9, 2> for ObjectCollocation {
         let position = y1 - y0 - (v0 + v1) * h * 0.5 - (a0 - a1) * h2_12;
         SVector::from([velocity, position])
     }
+
+    /// By hand: both rows are linear in everything but the step `h = T_p / n`, so the
+    /// Jacobian is a few products and the Hessian lives in the `T_p` row and column alone.
+    /// The duals carried nine directions through every operation for that, and were a
+    /// tenth of the whole solve on Table I.
+    fn hand_jacobian(&self, z: &SVector<f64, 9>) -> Option<(SVector<f64, 2>, SMatrix<f64, 2, 9>)> {
+        let [y0, y1, v0, v1, period, ..] = z.data.0[0];
+        let (m, k, d) = (self.inverse_inertia, self.stiffness, self.damping);
+        let step = 1.0 / self.intervals as f64;
+        let h = period * step;
+        let ch2 = h * h / 12.0;
+        let wrenches = z[5] + z[6] + z[7] + z[8];
+        // d I / d h, I the impulse of `eval`.
+        let pose_rate = 0.5 * (y0 + y1) + 2.0 * h / 12.0 * (v0 - v1);
+        let impulse_rate =
+            0.5 * wrenches + (self.goal - pose_rate) * k + self.goal_velocity * d + self.lift;
+        let velocity = [
+            -m * (d - 0.5 * k * h),
+            m * (d + 0.5 * k * h),
+            m * k * ch2 - 1.0,
+            1.0 - m * k * ch2,
+            step * (self.gravity - m * impulse_rate),
+        ];
+        let position = [
+            ch2 * m * k - 1.0,
+            1.0 - ch2 * m * k,
+            ch2 * m * d - 0.5 * h,
+            -ch2 * m * d - 0.5 * h,
+            -step * (0.5 * (v0 + v1) + 2.0 * h / 12.0 * self.acceleration_jump(z)),
+        ];
+        let mut jacobian = SMatrix::<f64, 2, 9>::zeros();
+        for j in 0..5 {
+            jacobian[(0, j)] = velocity[j];
+            jacobian[(1, j)] = position[j];
+        }
+        for (j, sign) in [(5, -1.0), (6, 1.0), (7, -1.0), (8, 1.0)] {
+            jacobian[(0, j)] = -0.5 * m * h;
+            jacobian[(1, j)] = sign * ch2 * m;
+        }
+        Some((self.eval(z), jacobian))
+    }
+
+    fn hand_weighted_hessian(
+        &self,
+        z: &SVector<f64, 9>,
+        weights: &SVector<f64, 2>,
+    ) -> Option<SMatrix<f64, 9, 9>> {
+        let [_, _, v0, v1, period, ..] = z.data.0[0];
+        let (m, k, d) = (self.inverse_inertia, self.stiffness, self.damping);
+        let step = 1.0 / self.intervals as f64;
+        let h = period * step;
+        let ch = 2.0 * h / 12.0;
+        let (wv, wp) = (weights[0], weights[1]);
+        // d/dh of each Jacobian entry above (before its factor `step` on the T_p column).
+        let column = [
+            wv * 0.5 * m * k + wp * ch * m * k,
+            wv * 0.5 * m * k - wp * ch * m * k,
+            wv * ch * m * k + wp * (ch * m * d - 0.5),
+            -wv * ch * m * k - wp * (ch * m * d + 0.5),
+            0.0,
+            -wv * 0.5 * m - wp * ch * m,
+            -wv * 0.5 * m + wp * ch * m,
+            -wv * 0.5 * m - wp * ch * m,
+            -wv * 0.5 * m + wp * ch * m,
+        ];
+        let curvature = wv * m * k * (v0 - v1) / 6.0 - wp * self.acceleration_jump(z) / 6.0;
+        let mut hessian = SMatrix::<f64, 9, 9>::zeros();
+        for (j, value) in column.into_iter().enumerate() {
+            hessian[(4, j)] = step * value;
+            hessian[(j, 4)] = step * value;
+        }
+        hessian[(4, 4)] = step * step * curvature;
+        Some(hessian)
+    }
+}
+
+impl ObjectCollocation {
+    /// `a_i - a_{i+1}` of the position row, the accelerations of eqs. 26/27 at both knots.
+    fn acceleration_jump(&self, z: &SVector<f64, 9>) -> f64 {
+        self.acceleration(z[0], z[2], z[5], z[7]) - self.acceleration(z[1], z[3], z[6], z[8])
+    }
 }
 
 /// `T_0 + T_1 - T <= 0` (eq. 15); `T` is a parameter.
@@ -124,5 +205,49 @@ pub struct TotalTime {
 impl LocalFunction<2, 1> for TotalTime {
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, z: &SVector<D, 2>) -> SVector<D, 1> {
         SVector::from([z[0] + z[1] - self.bound])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dcm_nlp::compose::hand_derivative_error;
+
+    /// Pseudo-random numbers in [-1, 1).
+    fn samples(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        }
+    }
+
+    #[test]
+    fn hand_derivatives_of_the_collocation_match_its_duals() {
+        let mut next = samples(7);
+        for _ in 0..200 {
+            let family = ObjectCollocation {
+                intervals: 1 + (3.0 * (next() + 1.0)) as usize,
+                inverse_inertia: 0.05 + next().abs(),
+                gravity: 9.81 * next().abs(),
+                stiffness: 40.0 * next().abs(),
+                damping: 20.0 * next().abs(),
+                goal: next(),
+                goal_velocity: next(),
+                lift: 50.0 * next(),
+            };
+            let z = SVector::<f64, 9>::from_fn(|i, _| {
+                if i == 4 {
+                    3.0 * next().abs()
+                } else {
+                    20.0 * next()
+                }
+            });
+            let weights = SVector::<f64, 2>::from_fn(|_, _| 5.0 * next());
+            let error = hand_derivative_error(&family, &z, &weights).expect("written by hand");
+            assert!(error < 1e-12, "{family:?} at {z:?}: {error:e}");
+        }
     }
 }

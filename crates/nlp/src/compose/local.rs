@@ -8,9 +8,32 @@ use num_dual::{Dual2SVec64, Dual64, DualNum, DualSVec};
 ///
 /// Parameters are fields of the implementing type (plain f64) and enter the generic code
 /// through `D::from(p)` or `x * p`, so changing them never changes the structure.
+///
+/// A family whose duals cost far more than its derivatives (a polynomial in a few
+/// arguments, or a chain through one expensive argument) may also write them by hand:
+/// [`LocalFunction::hand_jacobian`] and [`LocalFunction::hand_weighted_hessian`] are used
+/// instead of the duals wherever they return `Some`. The structure probe
+/// ([`hessian_seeds`]) always differentiates [`LocalFunction::eval`], so a hand-written
+/// derivative can never widen or narrow the pattern; [`dual_jacobian`] and
+/// [`local_weighted_hessian`] stay available to test the hand-written ones against.
 pub trait LocalFunction<const N: usize, const M: usize> {
     /// Evaluates the function at `z`.
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, z: &SVector<D, N>) -> SVector<D, M>;
+
+    /// The value and the dense `M x N` Jacobian written by hand; `None` (the default):
+    /// forward-mode duals.
+    fn hand_jacobian(&self, _z: &SVector<f64, N>) -> Option<(SVector<f64, M>, SMatrix<f64, M, N>)> {
+        None
+    }
+
+    /// `sum_i weights[i] * H_i(z)` written by hand; `None` (the default): duals.
+    fn hand_weighted_hessian(
+        &self,
+        _z: &SVector<f64, N>,
+        _weights: &SVector<f64, M>,
+    ) -> Option<SMatrix<f64, N, N>> {
+        None
+    }
 }
 
 /// The value `f(z)`.
@@ -21,8 +44,20 @@ where
     f.eval(z)
 }
 
-/// The value and the dense `M x N` Jacobian, by forward-mode duals with N directions.
+/// The value and the dense `M x N` Jacobian: the hand-written one if the family has it,
+/// else [`dual_jacobian`].
 pub fn local_jacobian<F, const N: usize, const M: usize>(
+    f: &F,
+    z: &SVector<f64, N>,
+) -> (SVector<f64, M>, SMatrix<f64, M, N>)
+where
+    F: LocalFunction<N, M>,
+{
+    f.hand_jacobian(z).unwrap_or_else(|| dual_jacobian(f, z))
+}
+
+/// The value and the dense `M x N` Jacobian by forward-mode duals with N directions.
+pub fn dual_jacobian<F, const N: usize, const M: usize>(
     f: &F,
     z: &SVector<f64, N>,
 ) -> (SVector<f64, M>, SMatrix<f64, M, N>)
@@ -32,8 +67,63 @@ where
     num_dual::jacobian(|v| f.eval(&v), z)
 }
 
+/// The largest difference between a family's hand-written derivatives and its duals at `z`
+/// with `weights`, each entry relative to `max(1, |dual entry|)`; `None` if the family
+/// writes neither by hand. A right derivative differs by rounding only (about 1e-13).
+pub fn hand_derivative_error<F, const N: usize, const M: usize>(
+    f: &F,
+    z: &SVector<f64, N>,
+    weights: &SVector<f64, M>,
+) -> Option<f64>
+where
+    F: LocalFunction<N, M>,
+{
+    let relative = |hand: &[f64], dual: &[f64]| {
+        hand.iter()
+            .zip(dual)
+            .map(|(h, d)| (h - d).abs() / d.abs().max(1.0))
+            .fold(0.0, f64::max)
+    };
+    let jacobian = f.hand_jacobian(z).map(|(value, jacobian)| {
+        let (dual_value, dual_jacobian) = dual_jacobian(f, z);
+        relative(value.as_slice(), dual_value.as_slice())
+            .max(relative(jacobian.as_slice(), dual_jacobian.as_slice()))
+    });
+    let hessian = f.hand_weighted_hessian(z, weights).map(|hessian| {
+        relative(
+            hessian.as_slice(),
+            local_weighted_hessian(f, z, weights).as_slice(),
+        )
+    });
+    match (jacobian, hessian) {
+        (None, None) => None,
+        (a, b) => Some(a.unwrap_or(0.0).max(b.unwrap_or(0.0))),
+    }
+}
+
+/// `sum_i weights[i] * H_i(z)` the cheapest known way: the hand-written Hessian if the
+/// family has it, else one pass per seed column ([`local_weighted_hessian_columns`]) when
+/// `seeds` is known, else second-order duals ([`local_weighted_hessian`]).
+pub fn local_hessian<F, const N: usize, const M: usize>(
+    f: &F,
+    z: &SVector<f64, N>,
+    weights: &SVector<f64, M>,
+    seeds: Option<&[usize]>,
+) -> SMatrix<f64, N, N>
+where
+    F: LocalFunction<N, M>,
+{
+    if let Some(hessian) = f.hand_weighted_hessian(z, weights) {
+        return hessian;
+    }
+    match seeds {
+        Some(seeds) => local_weighted_hessian_columns(f, z, weights, seeds),
+        None => local_weighted_hessian(f, z, weights),
+    }
+}
+
 /// `sum_i weights[i] * H_i(z)`, the Hessian of the scalar `weights^T f(z)` by second-order
-/// duals: exactly the term a constraint family contributes to the Hessian of the Lagrangian.
+/// duals of [`LocalFunction::eval`]: exactly the term a constraint family contributes to the Hessian of the Lagrangian.
 pub fn local_weighted_hessian<F, const N: usize, const M: usize>(
     f: &F,
     z: &SVector<f64, N>,

@@ -7,8 +7,7 @@ use super::constraint::{ConstraintSet, HessianBlock, JacobianBlock};
 use super::cost::CostTerm;
 use super::error::ComposeError;
 use super::local::{
-    LocalFunction, local_hessian_structure, local_jacobian, local_value, local_weighted_hessian,
-    local_weighted_hessian_columns, seeds_for,
+    LocalFunction, local_hessian, local_hessian_structure, local_jacobian, local_value, seeds_for,
 };
 use super::variables::bounds_ordered;
 use super::view::{BlockValues, VarSlices};
@@ -381,10 +380,8 @@ where
         for (s, weights) in multipliers.chunks_exact(M).enumerate() {
             let weights = SVector::<f64, M>::from_column_slice(weights);
             let z = self.map.gather(&args, s);
-            let hessian = match &self.derivatives.seeds {
-                Some(seeds) => local_weighted_hessian_columns(&self.function, &z, &weights, seeds),
-                None => local_weighted_hessian(&self.function, &z, &weights),
-            };
+            let seeds = self.derivatives.seeds.as_deref();
+            let hessian = local_hessian(&self.function, &z, &weights, seeds);
             self.layout.write_hessian(s, &hessian, out);
         }
         Ok(())
@@ -482,10 +479,8 @@ where
         let args = self.map.arguments(x);
         for s in 0..self.map.num_stages() {
             let z = self.map.gather(&args, s);
-            let hessian = match &self.derivatives.seeds {
-                Some(seeds) => local_weighted_hessian_columns(&self.function, &z, &one, seeds),
-                None => local_weighted_hessian(&self.function, &z, &one),
-            };
+            let seeds = self.derivatives.seeds.as_deref();
+            let hessian = local_hessian(&self.function, &z, &one, seeds);
             self.layout.write_hessian(s, &hessian, out);
         }
         Ok(())
