@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use dcm_model::{FrictionCone, rotate};
 use dcm_nlp::compose::LocalFunction;
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{SMatrix, SVector, UnitComplex, Vector2};
 use num_dual::{Dual2_64, DualNum};
 
 use crate::chart::ContactChart;
@@ -118,8 +118,8 @@ impl LocalFunction<7, 3> for ConeWrench {
 /// [`ConeWrench`] at one point, each quantity with its first and second derivative in
 /// `sigma` (second-order duals of one variable, three numbers per operation).
 struct ConeParts {
-    sin: f64,
-    cos: f64,
+    /// `R(phi)`.
+    rotation: UnitComplex<f64>,
     /// The force `F` in the object frame.
     force: Vector2<Dual2_64>,
     /// `dF / da_k`: [`FORCE_UNIT`] times each ray of the cone.
@@ -138,10 +138,8 @@ impl ConeWrench {
             .map(|ray| ray.map(|r| r * FORCE_UNIT));
         let force = rays[0].zip_map(&rays[1], |r1, r2| r1 * z[2] + r2 * z[3]);
         let cross = |u: &Vector2<Dual2_64>| surface.point.x * u.y - surface.point.y * u.x;
-        let (sin, cos) = z[0].sin_cos();
         ConeParts {
-            sin,
-            cos,
+            rotation: UnitComplex::new(z[0]),
             moment: cross(&force),
             ray_moments: [cross(&rays[0]), cross(&rays[1])],
             force,
@@ -153,19 +151,18 @@ impl ConeWrench {
 impl ConeParts {
     /// `R(phi) v`.
     fn rotate(&self, v: Vector2<f64>) -> Vector2<f64> {
-        Vector2::new(
-            self.cos * v.x - self.sin * v.y,
-            self.sin * v.x + self.cos * v.y,
-        )
+        self.rotation * v
     }
 
     /// `R'(phi) v`.
     fn rotate_rate(&self, v: Vector2<f64>) -> Vector2<f64> {
-        Vector2::new(
-            -self.sin * v.x - self.cos * v.y,
-            self.cos * v.x - self.sin * v.y,
-        )
+        rotation_rate(&self.rotation, v)
     }
+}
+
+/// `R'(phi) v = R(phi) (-v_z, v_x)`: the derivative of a rotated vector in the angle.
+pub(crate) fn rotation_rate(rotation: &UnitComplex<f64>, v: Vector2<f64>) -> Vector2<f64> {
+    rotation * Vector2::new(-v.y, v.x)
 }
 
 #[cfg(test)]
