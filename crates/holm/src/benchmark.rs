@@ -179,13 +179,19 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// 0.01/0.05, `nlp_scaling_method none`, `bound_mult_init_method mu-based`, `alpha_for_y`
 /// full/min-dual-infeas, `max_soc 0`, bound pushes of 0.01 and `perturb_dec_fact 0.6`: none
 /// lowered the median iterations on most types, several cost success on Cnt&Cnt.
+///
+/// `min_refinement_steps 0`: IPOPT still measures every search direction's residual and
+/// refines while it is above `residual_ratio_max` (1e-10), but no longer refines once
+/// unconditionally. That step cost a solve and a residual per direction and saved none:
+/// the same medians of iterations and successes, 5-9% less time on every type.
 pub fn solver(hessian: HessianMode) -> IpoptSolver {
     IpoptSolver::new(
         IpoptOptions::default()
             .hessian(hessian)
             .max_iterations(3000)
             .number("bound_push", 0.1)
-            .number("bound_frac", 0.1),
+            .number("bound_frac", 0.1)
+            .integer("min_refinement_steps", 0),
     )
 }
 
