@@ -3,14 +3,20 @@
 
 const NONE: usize = usize::MAX;
 
+/// A node's neighbours in its bucket's list and its key (NONE when it is in no bucket), kept
+/// together: minimum degree moves every neighbour of every pivot between buckets.
+#[derive(Debug, Clone, Copy)]
+struct Link {
+    next: usize,
+    prev: usize,
+    key: usize,
+}
+
 /// Doubly linked lists of nodes, one per key in `0..=max_key`.
 #[derive(Debug, Clone)]
 pub(crate) struct Buckets {
     head: Vec<usize>,
-    next: Vec<usize>,
-    prev: Vec<usize>,
-    /// The key of each node, or NONE if it is not in a bucket.
-    key: Vec<usize>,
+    links: Vec<Link>,
     /// No non-empty bucket below this key.
     lowest: usize,
 }
@@ -19,9 +25,14 @@ impl Buckets {
     pub(crate) fn new(nodes: usize, max_key: usize) -> Self {
         Self {
             head: vec![NONE; max_key + 1],
-            next: vec![NONE; nodes],
-            prev: vec![NONE; nodes],
-            key: vec![NONE; nodes],
+            links: vec![
+                Link {
+                    next: NONE,
+                    prev: NONE,
+                    key: NONE,
+                };
+                nodes
+            ],
             lowest: max_key + 1,
         }
     }
@@ -29,7 +40,9 @@ impl Buckets {
     /// Empties every bucket.
     pub(crate) fn clear(&mut self) {
         self.head.fill(NONE);
-        self.key.fill(NONE);
+        for link in &mut self.links {
+            link.key = NONE;
+        }
         self.lowest = self.head.len();
     }
 
@@ -37,32 +50,33 @@ impl Buckets {
     pub(crate) fn insert(&mut self, node: usize, key: usize) {
         let key = key.min(self.head.len() - 1);
         let first = self.head[key];
-        self.next[node] = first;
-        self.prev[node] = NONE;
+        self.links[node] = Link {
+            next: first,
+            prev: NONE,
+            key,
+        };
         if first != NONE {
-            self.prev[first] = node;
+            self.links[first].prev = node;
         }
         self.head[key] = node;
-        self.key[node] = key;
         self.lowest = self.lowest.min(key);
     }
 
     /// Takes `node` out of its bucket, if it is in one.
     pub(crate) fn remove(&mut self, node: usize) {
-        let key = self.key[node];
+        let Link { next, prev, key } = self.links[node];
         if key == NONE {
             return;
         }
-        let (prev, next) = (self.prev[node], self.next[node]);
         if prev == NONE {
             self.head[key] = next;
         } else {
-            self.next[prev] = next;
+            self.links[prev].next = next;
         }
         if next != NONE {
-            self.prev[next] = prev;
+            self.links[next].prev = prev;
         }
-        self.key[node] = NONE;
+        self.links[node].key = NONE;
     }
 
     /// A node of the smallest key and that key.

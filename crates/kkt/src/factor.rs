@@ -2,6 +2,8 @@
 //! minimum degree (Bunch & Kaufman 1977, with the 1x1 test relaxed to a pivot threshold as in
 //! MA57), the inertia of `D`, and solves with the factor.
 
+use std::sync::Mutex;
+
 use crate::KktError;
 use crate::analysis::{Analysis, eliminate};
 use crate::bits::{BitMatrix, push_ones};
@@ -37,6 +39,50 @@ fn swap_symmetric(t: &mut [f64], m: usize, i: usize, j: usize) {
     }
     for row in 0..m {
         t.swap(row * m + i, row * m + j);
+    }
+}
+
+/// Where row `i` of the packed lower triangle starts: entry (i, j), j <= i, is at
+/// `triangle_row(i) + j`.
+#[inline(always)]
+fn triangle_row(i: usize) -> usize {
+    i * (i + 1) / 2
+}
+
+/// The largest buffers of dropped factorizations, for the next ones of the process: IPOPT
+/// starts every solve with a new factorization, whose first elimination paid more for the
+/// first touch of fresh pages (the dense array's, and the plans' once the allocator keeps
+/// these in pages of their own) than for its arithmetic.
+static SPARES: Mutex<Vec<Spare>> = Mutex::new(Vec::new());
+
+/// Spare buffer sets kept at most (one per solve running at a time is reused).
+const MAX_SPARES: usize = 4;
+
+/// The buffers a factorization leaves to the next: its dense array, zero, and its plans,
+/// cleared (a recording overwrites all of a plan).
+#[derive(Default)]
+struct Spare {
+    dense: Vec<f64>,
+    plans: [Plan; 2],
+}
+
+impl Spare {
+    /// A spare set whose dense array can hold `len` values, else a new one; its array zero
+    /// and `len` long. A new array is written once through: a first read of a fresh page maps
+    /// the shared zero page, and the first write to it faults again.
+    fn take(len: usize) -> Self {
+        let spare = SPARES.lock().ok().and_then(|mut spares| {
+            let k = spares.iter().position(|s| s.dense.capacity() >= len)?;
+            Some(spares.swap_remove(k))
+        });
+        let mut spare = spare.unwrap_or_else(|| Self {
+            dense: Vec::with_capacity(len),
+            ..Self::default()
+        });
+        // A spare array is zero up to its length.
+        spare.dense.truncate(len);
+        spare.dense.resize(len, 0.0);
+        spare
     }
 }
 
@@ -105,9 +151,11 @@ pub(crate) enum Step {
 #[derive(Debug, Clone)]
 pub struct Factorization {
     n: usize,
-    /// The active matrix's lower triangle: entry (i, j), i >= j, at `i * n + j`.
+    /// The active matrix's lower triangle, packed by rows (see [`triangle_row`]): half the
+    /// pages of a square array to touch, which a fresh factorization's first elimination
+    /// paid for more than for its arithmetic.
     dense: Vec<f64>,
-    /// True when `dense` may hold values outside the recorded steps (after a failure).
+    /// True when `dense` may not be zero (during a dynamic elimination and after a failed one).
     dirty: bool,
     graph: BitMatrix,
     eliminated: Vec<bool>,
@@ -157,15 +205,49 @@ pub struct Factorization {
     fallbacks: usize,
 }
 
+impl Drop for Factorization {
+    /// Leaves the dense array (zeroed after a failure) and the plans to the next
+    /// factorization.
+    fn drop(&mut self) {
+        let Ok(mut spares) = SPARES.lock() else {
+            return;
+        };
+        if spares.len() >= MAX_SPARES {
+            return;
+        }
+        if self.dirty {
+            self.dense.fill(0.0);
+        }
+        debug_assert!(
+            self.dense.iter().all(|x| x.to_bits() == 0),
+            "a clean dense array is zero"
+        );
+        self.lean.clear();
+        self.plan.clear();
+        spares.push(Spare {
+            dense: std::mem::take(&mut self.dense),
+            plans: [
+                std::mem::take(&mut self.lean),
+                std::mem::take(&mut self.plan),
+            ],
+        });
+    }
+}
+
 impl Factorization {
     /// Work space for matrices of `analysis`, accepting a 1x1 pivot whose magnitude is at least
     /// [`DYNAMIC_PIVOT_THRESHOLD`] times the largest entry of its column (Bunch-Kaufman's rules
     /// decide otherwise).
     pub fn new(analysis: &Analysis) -> Self {
         let n = analysis.dimension();
+        // The first recording goes to `plan`: it takes the buffers of the last lean plan.
+        let Spare {
+            dense,
+            plans: [plan, lean],
+        } = Spare::take(triangle_row(n));
         Self {
             n,
-            dense: vec![0.0; n * n],
+            dense,
             dirty: false,
             graph: analysis.adjacency().clone(),
             eliminated: vec![false; n],
@@ -192,8 +274,8 @@ impl Factorization {
             words: Vec::new(),
             column: Vec::with_capacity(n),
             column2: Vec::with_capacity(n),
-            lean: Plan::default(),
-            plan: Plan::default(),
+            lean,
+            plan,
             replays: 0,
             fallbacks: 0,
         }
@@ -249,7 +331,7 @@ impl Factorization {
     /// Where entry (i, j) = (j, i) lives in `dense`: in the row of the larger index.
     #[inline]
     fn index(&self, i: usize, j: usize) -> usize {
-        i.max(j) * self.n + i.min(j)
+        triangle_row(i.max(j)) + i.min(j)
     }
 
     #[inline]
@@ -300,21 +382,22 @@ impl Factorization {
         }
         if self.dirty {
             self.dense.fill(0.0);
-            self.dirty = false;
         }
         self.steps.clear();
         self.rows.clear();
         self.first.clear();
         self.second.clear();
         self.patterns = 0;
+        // Until the elimination's entries are zeroed again, which a failure (or a panic) skips.
+        self.dirty = true;
         self.scatter(analysis, values);
         let result = self.eliminate_all(analysis);
         if result.is_err() {
-            self.dirty = true;
             self.steps.clear();
         }
         let inertia = result?;
         self.zero_dense();
+        self.dirty = false;
         self.plan.record(analysis, &self.steps, &self.rows);
         if !self.lean.fits(analysis) || self.plan.cost() < self.lean.cost() {
             std::mem::swap(&mut self.lean, &mut self.plan);
@@ -357,15 +440,19 @@ impl Factorization {
     /// and its row: the lowest of equal ones, `usize::MAX` if all are zero.
     #[inline(always)]
     fn peak_over(&self, q: usize, words: impl Iterator<Item = u64>) -> (f64, usize) {
-        let n = self.n;
         let (mut peak, mut row) = (0.0_f64, usize::MAX);
+        let column = triangle_row(q);
         for (w, word) in words.enumerate() {
             let mut bits = word;
             while bits != 0 {
                 let i = w * 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
                 // Entry (q, i) is in the row of the larger index.
-                let k = if i < q { q * n + i } else { i * n + q };
+                let k = if i < q {
+                    column + i
+                } else {
+                    triangle_row(i) + q
+                };
                 let v = self.dense[k].abs();
                 if v > peak {
                     peak = v;
@@ -568,7 +655,6 @@ impl Factorization {
     /// The numeric part of a 1x1 elimination of `q` whose active neighbours are
     /// `self.neighbours` (ascending): the column of `L`, the Schur update and the step.
     fn update_one(&mut self, q: usize, inertia: &mut Inertia) {
-        let n = self.n;
         let d = self.at(q, q);
         if d > 0.0 {
             inertia.positive += 1;
@@ -588,7 +674,7 @@ impl Factorization {
                 continue;
             }
             // Neighbours are sorted: the first a + 1 are the row's lower-triangle part.
-            let row = &mut self.dense[ia * n..ia * n + ia + 1];
+            let row = &mut self.dense[triangle_row(ia)..triangle_row(ia + 1)];
             for (&ib, &c) in self.neighbours[..=a].iter().zip(&self.column) {
                 // SAFETY: the neighbours are ascending, so ib <= ia < row.len().
                 unsafe { *row.get_unchecked_mut(ib) -= la * c };
@@ -606,11 +692,16 @@ impl Factorization {
 
     /// Reads column `q` at `self.neighbours` into `self.column`.
     fn gather(&mut self, q: usize) {
-        let n = self.n;
         self.column.clear();
+        let column = triangle_row(q);
         for &i in &self.neighbours {
-            self.column
-                .push(self.dense[if i > q { i * n + q } else { q * n + i }]);
+            self.column.push(
+                self.dense[if i > q {
+                    triangle_row(i) + q
+                } else {
+                    column + i
+                }],
+            );
         }
     }
 
@@ -655,7 +746,6 @@ impl Factorization {
     /// The numeric part of a 2x2 elimination of `p`, `r` whose other active neighbours are
     /// `self.neighbours` (ascending): the columns of `L`, the Schur update and the step.
     fn update_two(&mut self, p: usize, r: usize, inertia: &mut Inertia) {
-        let n = self.n;
         let (a, b, c) = (self.at(p, p), self.at(p, r), self.at(r, r));
         let det = a * c - b * b;
         count_two(inertia, a, c, det);
@@ -673,7 +763,7 @@ impl Factorization {
         let (l1, l2) = (&self.first[start..], &self.second[start..]);
         for (k, &ia) in self.neighbours.iter().enumerate() {
             let (la1, la2) = (l1[k], l2[k]);
-            let row = &mut self.dense[ia * n..ia * n + ia + 1];
+            let row = &mut self.dense[triangle_row(ia)..triangle_row(ia + 1)];
             for ((&ib, &c1), &c2) in self.neighbours[..=k]
                 .iter()
                 .zip(&self.column)

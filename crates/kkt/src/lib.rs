@@ -15,9 +15,10 @@
 //! block-diagonal `D` (Sylvester's law), exact whenever no pivot is zero; a zero pivot reports
 //! the matrix singular, which IPOPT answers by regularizing.
 //!
-//! The dynamic phase works on a dense `n x n` array addressed through the sparse structure
-//! (only the entries of the filled graph are touched), which keeps the kernel simple for the
-//! systems it is meant for (up to [`MAX_DIMENSION`] rows) at `8 n^2` bytes of memory. A replay
+//! The dynamic phase works on a dense array of the lower triangle addressed through the sparse
+//! structure (only the entries of the filled graph are touched), which keeps the kernel simple
+//! for the systems it is meant for (up to [`MAX_DIMENSION`] rows) at `4 n (n + 1)` bytes of
+//! memory, handed on to the next factorization when one is dropped. A replay
 //! needs only the recorded patterns: it forms each column in place and lets runs of steps with
 //! nested patterns (supernodes) update the later columns together.
 //!
@@ -40,7 +41,8 @@ pub use factor::{DYNAMIC_PIVOT_THRESHOLD, Factorization, Inertia, REPLAY_PIVOT_T
 /// target directory's `deps/`).
 pub const LIBRARY_FILE_NAME: &str = "libdcm_kkt.so";
 
-/// Largest system this solver accepts: its dense work array takes `8 n^2` bytes (32 MB here).
+/// Largest system this solver accepts: its dense work array takes `4 n (n + 1)` bytes (16 MB
+/// here).
 pub const MAX_DIMENSION: usize = 2000;
 
 /// Why a matrix could not be analysed or factorized.

@@ -138,6 +138,7 @@ impl Plan {
         self.id = NEXT_PLAN.fetch_add(1, Ordering::Relaxed);
         let mut position = vec![0; n];
         let mut step_of = vec![0; n];
+        let mut order = Vec::with_capacity(n);
         let mut next = 0;
         self.steps.clear();
         for (s, step) in steps.iter().enumerate() {
@@ -157,6 +158,7 @@ impl Plan {
                 if v != NO_PARTNER {
                     position[v] = next;
                     step_of[v] = s;
+                    order.push(v);
                     next += 1;
                 }
             }
@@ -171,20 +173,18 @@ impl Plan {
                 last: false,
             });
         }
-        self.rows.clear();
-        self.rows.extend_from_slice(rows);
-        for step in &self.steps {
-            self.rows[step.start..step.end].sort_unstable_by_key(|&i| position[i]);
-        }
+        self.sort_patterns(rows, &position, &order);
         self.group_supernodes();
         self.lay_out_formed(n);
+        // Refilled in place: a fresh allocation of the larger plans' indexes is fresh pages.
+        let mut entry_places = std::mem::take(&mut self.entry_places);
+        let mut targets = std::mem::take(&mut self.targets);
         let places = Places {
             plan: self,
             position: &position,
             step_of: &step_of,
         };
-        let entry_places = places.entries(analysis);
-        let targets = places.targets();
+        places.fill(analysis, &mut entry_places, &mut targets);
         self.entry_places = entry_places;
         self.targets = targets;
         self.multiply_adds = self
@@ -192,6 +192,40 @@ impl Plan {
             .iter()
             .map(|s| s.rank() * s.len() * (s.len() + 1) / 2)
             .sum();
+    }
+
+    /// Copies `rows` into [`Self::rows`] with every step's pattern sorted by elimination
+    /// `position` (`order` lists the nodes by it): the nodes are dealt, in that order, to the
+    /// patterns that hold them, in time linear in the patterns (a sort of each took a quarter
+    /// of the recording).
+    fn sort_patterns(&mut self, rows: &[usize], position: &[usize], order: &[usize]) {
+        // The steps whose patterns hold each position's node, grouped by position from
+        // `holders_start[p]` (a counting sort).
+        let mut holders_start = vec![0; order.len() + 1];
+        for &v in rows {
+            holders_start[position[v] + 1] += 1;
+        }
+        for p in 0..order.len() {
+            holders_start[p + 1] += holders_start[p];
+        }
+        let mut fill = holders_start.clone();
+        let mut holders = vec![0; rows.len()];
+        for (s, step) in self.steps.iter().enumerate() {
+            for &v in &rows[step.start..step.end] {
+                let slot = &mut fill[position[v]];
+                holders[*slot] = s;
+                *slot += 1;
+            }
+        }
+        let mut ends: Vec<usize> = self.steps.iter().map(|step| step.start).collect();
+        self.rows.clear();
+        self.rows.extend_from_slice(rows);
+        for (p, &v) in order.iter().enumerate() {
+            for &s in &holders[holders_start[p]..holders_start[p + 1]] {
+                self.rows[ends[s]] = v;
+                ends[s] += 1;
+            }
+        }
     }
 
     /// True when the sorted pattern of `previous` is `step`'s pivots followed by its pattern.
@@ -246,7 +280,7 @@ impl Plan {
         if let Some(step) = self.steps.last_mut() {
             step.last = true;
         }
-        // Each row q after the columns updates the rows from q on (see `Places::targets`).
+        // Each row q after the columns updates the rows from q on (see `Places::fill`).
         let mut targets = 0;
         for supernode in &mut self.supernodes {
             supernode.targets = targets;
@@ -315,7 +349,7 @@ impl Plan {
         }
         let mut largest = 0.0;
         for (&place, &v) in self.entry_places.iter().zip(values) {
-            // SAFETY: `Places::of` checks every place against the length of `formed`.
+            // SAFETY: `Places::fill` checks every place against the length of `formed`.
             unsafe { *self.formed.get_unchecked_mut(place as usize) += v };
             largest = larger(largest, v.abs());
         }
@@ -407,7 +441,7 @@ impl Plan {
             };
             let coefficients: &[f64; W] = coefficients.try_into().expect("W values");
             // SAFETY: `lower` holds rows q..len of the block; every target is a place in
-            // `formed` (`Places::targets` finds each among its column's rows).
+            // `formed` (`Places::fill` finds each among its column's rows).
             unsafe {
                 subtract(
                     &mut self.formed,
@@ -609,79 +643,122 @@ struct Places<'a> {
 }
 
 impl Places<'_> {
-    /// The place of row `row` in the formed column of `v` (`row` is `v`, its 2x2 partner or
-    /// in its step's pattern, which is sorted by elimination position).
-    fn of(&self, v: usize, row: usize) -> u32 {
-        let step = self.plan.steps[self.step_of[v]];
-        let start = self.plan.formed_start[v];
-        let offset = if row == v {
-            0
-        } else if v == step.pivot && row == step.partner {
-            1
-        } else {
-            let pattern = &self.plan.rows[step.start..step.end];
-            let index = pattern
-                .binary_search_by_key(&self.position[row], |&i| self.position[i])
-                .expect("the elimination puts every later neighbour in the pattern");
-            let leading = if v == step.pivot { step.rank() } else { 1 };
-            leading + index
-        };
-        let place = start + offset;
-        assert!(place < self.plan.formed.len());
-        // Fits u32: the formed columns hold at most n + n^2 values, n <= MAX_DIMENSION.
-        place as u32
-    }
-
-    /// The place of every value of `A`: in the column of its node eliminated first.
-    fn entries(&self, analysis: &Analysis) -> Vec<u32> {
-        (analysis.normalized_entries().iter())
+    /// The place of every value of `A` (in the formed column of its node eliminated first)
+    /// into `entries`, and those every supernode's updates go to (see [`Plan::targets`]) into
+    /// `targets`, in supernode order. The rows of a supernode from `q` on are among those of
+    /// the formed column of row `q`'s node (the elimination made them its neighbours), in the
+    /// same order.
+    ///
+    /// Node by node, the offsets of its formed column's rows are laid out once for every value
+    /// and supernode row that looks them up: a search of the column for each walked it once per
+    /// supernode row, a fifth of the dynamic factorization's time.
+    fn fill(&self, analysis: &Analysis, entries: &mut Vec<u32>, targets: &mut Vec<u32>) {
+        let plan = self.plan;
+        let n = plan.formed_start.len();
+        let values = analysis.normalized_entries();
+        let earlier: Vec<usize> = (values.iter())
             .map(|&(hi, lo)| {
                 let (hi, lo) = (hi as usize, lo as usize);
                 if self.position[hi] < self.position[lo] {
-                    self.of(hi, lo)
+                    hi
                 } else {
-                    self.of(lo, hi)
+                    lo
                 }
             })
-            .collect()
-    }
-
-    /// The places every supernode's updates go to (see [`Plan::targets`]), in supernode
-    /// order. The rows of a supernode from `q` on are among those of the formed column of
-    /// row `q`'s node (the elimination made them its neighbours), in the same order.
-    fn targets(&self) -> Vec<u32> {
-        let plan = self.plan;
-        let mut targets = Vec::with_capacity(plan.supernodes.last().map_or(0, |last| {
-            let later = last.len - last.width;
-            last.targets + later * (later + 1) / 2
-        }));
-        for supernode in &plan.supernodes {
-            let list = &plan.lists[supernode.list..supernode.list + supernode.len];
-            for q in supernode.width..supernode.len {
-                let v = list[q];
-                let step = plan.steps[self.step_of[v]];
-                // Fits u32: the formed columns hold at most n + n^2 values, n <= MAX_DIMENSION.
-                let start = plan.formed_start[v] as u32;
-                targets.push(start);
-                let mut rows = &list[q + 1..];
-                let leading = if v == step.pivot { step.rank() } else { 1 };
-                if leading == 2 && rows.first() == Some(&step.partner) {
-                    targets.push(start + 1);
-                    rows = &rows[1..];
-                }
-                let pattern = &plan.rows[step.start..step.end];
-                let mut k = 0;
-                for &row in rows {
-                    while pattern[k] != row {
-                        k += 1;
-                    }
-                    targets.push(start + (leading + k) as u32);
-                    k += 1;
+            .collect();
+        // Every supernode row after its columns, as (supernode, row); sized first, as a
+        // collected `flat_map` grows by copies.
+        let count = (plan.supernodes.iter())
+            .map(|supernode| supernode.len - supernode.width)
+            .sum();
+        let mut later_rows = Vec::with_capacity(count);
+        for (s, supernode) in plan.supernodes.iter().enumerate() {
+            later_rows.extend((supernode.width..supernode.len).map(|q| (s, q)));
+        }
+        let row_node = |&(s, q): &(usize, usize)| plan.lists[plan.supernodes[s].list + q];
+        let (value_start, value_order) = group_by(n, &earlier);
+        let nodes: Vec<usize> = later_rows.iter().map(row_node).collect();
+        let (row_start, row_order) = group_by(n, &nodes);
+        entries.clear();
+        entries.resize(values.len(), 0);
+        targets.clear();
+        targets.resize(
+            plan.supernodes.last().map_or(0, |last| {
+                let later = last.len - last.width;
+                last.targets + later * (later + 1) / 2
+            }),
+            0,
+        );
+        // For each row, the node whose formed column was laid out last (high half) and the
+        // row's place there (low half): one load and test per lookup.
+        let mut place_of = vec![u64::MAX; n];
+        for v in 0..n {
+            let (own_values, own_rows) = (
+                &value_order[value_start[v]..value_start[v + 1]],
+                &row_order[row_start[v]..row_start[v + 1]],
+            );
+            if own_values.is_empty() && own_rows.is_empty() {
+                continue;
+            }
+            let step = plan.steps[self.step_of[v]];
+            let leading = if v == step.pivot { step.rank() } else { 1 };
+            let start = plan.formed_start[v];
+            let pattern = &plan.rows[step.start..step.end];
+            assert!(start + leading + pattern.len() <= plan.formed.len());
+            // Fit u32: the formed columns hold at most n + n^2 values, n <= MAX_DIMENSION.
+            let owned = |k: usize| ((v as u64) << 32) | (start + k) as u64;
+            place_of[v] = owned(0);
+            if leading == 2 {
+                place_of[step.partner] = owned(1);
+            }
+            for (k, &row) in pattern.iter().enumerate() {
+                place_of[row] = owned(leading + k);
+            }
+            let place = |row: usize| {
+                let owned = place_of[row];
+                assert_eq!(
+                    owned >> 32,
+                    v as u64,
+                    "the elimination puts every later neighbour in the pattern"
+                );
+                owned as u32
+            };
+            for &e in own_values {
+                let (hi, lo) = values[e];
+                entries[e] = place(hi as usize + lo as usize - v);
+            }
+            for &r in own_rows {
+                let (s, q) = later_rows[r];
+                let supernode = plan.supernodes[s];
+                let (later, t) = (supernode.len - supernode.width, q - supernode.width);
+                // Row q's targets follow those of the t rows before it, later - t' each.
+                let at = supernode.targets + t * later - t * t.saturating_sub(1) / 2;
+                let list = &plan.lists[supernode.list + q..supernode.list + supernode.len];
+                for (target, &row) in targets[at..at + list.len()].iter_mut().zip(list) {
+                    *target = place(row);
                 }
             }
         }
-        targets
     }
+}
+
+/// The indexes of `keys` (each below `n`) grouped by key, in increasing order within a group
+/// (a counting sort): the group of key `k` is `order[start[k]..start[k + 1]]`.
+fn group_by(n: usize, keys: &[usize]) -> (Vec<usize>, Vec<usize>) {
+    let mut start = vec![0; n + 1];
+    for &k in keys {
+        start[k + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut next = start.clone();
+    let mut order = vec![0; keys.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        order[next[k]] = i;
+        next[k] += 1;
+    }
+    (start, order)
 }
 
 /// The larger of `m` and `x`, `m` if `x` is NaN like [`f64::max`]; cheaper than it since `m`
