@@ -1,8 +1,13 @@
 //! The symbolic phase: the symmetric structure of a matrix (its entries' positions and its
 //! graph), analysed once per structure and reused by every numeric factorization.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use crate::bits::{BitMatrix, push_ones};
 use crate::{KktError, MAX_DIMENSION};
+
+/// The identity of the next analysis.
+static NEXT_ANALYSIS: AtomicU64 = AtomicU64::new(1);
 
 /// The structure of a symmetric `n x n` matrix given as a list of entries, each naming one
 /// triangle position `(row, col)` in either orientation (duplicates are summed).
@@ -12,6 +17,9 @@ use crate::{KktError, MAX_DIMENSION};
 /// fixed in advance meet unacceptable pivots.
 #[derive(Debug, Clone)]
 pub struct Analysis {
+    /// Unique to one analysis and its clones: an analysis never changes, so a plan recorded
+    /// on one with this identity fits it without comparing structures.
+    id: u64,
     n: usize,
     /// Each input entry as (higher, lower) index.
     entries: Vec<(u32, u32)>,
@@ -45,6 +53,7 @@ impl Analysis {
         }
         let (incident_start, incident) = incidence(n, &normalized);
         Ok(Self {
+            id: NEXT_ANALYSIS.fetch_add(1, Ordering::Relaxed),
             n,
             entries: normalized,
             adjacency,
@@ -127,6 +136,11 @@ impl Analysis {
         self.incident[self.incident_start[node]..self.incident_start[node + 1]]
             .iter()
             .fold(0.0_f64, |m, &k| m.max(values[k].abs()))
+    }
+
+    /// Its identity, shared only with its clones.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
     }
 
     pub(crate) fn normalized_entries(&self) -> &[(u32, u32)] {

@@ -10,14 +10,14 @@
 //!
 //! Consecutive steps whose patterns nest form a supernode: their columns share one row list,
 //! so once the last of them is done they update each later column together, one short dot
-//! product per row over the supernode's columns of `L` (kept row by row), instead of one pass
-//! per step. The columns of a supernode take the updates of its earlier columns the same way
-//! when their step comes.
+//! product per row over the supernode's columns of `L`, instead of one pass per step. The
+//! columns of a supernode take the updates of its earlier columns the same way when their
+//! step comes. The updates read the columns where the steps leave them, in the factor and in
+//! the formed columns (zeroed once the supernode is done), not from copies.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::analysis::Analysis;
-use crate::bits::BitMatrix;
 use crate::factor::{Inertia, NO_PARTNER, Step, ZERO_PIVOT_RELATIVE, count_two};
 
 /// One recorded step: its pivot, its 2x2 partner ([`NO_PARTNER`] for a 1x1 pivot), the
@@ -50,18 +50,33 @@ impl PlanStep {
 
 /// Consecutive steps, each of whose patterns is the next one's pivots followed by the next
 /// one's pattern. Its rows, `Plan::lists[list..list + len]`, are its `width` pivots (its
-/// columns) in order, then the last step's pattern. Its columns of `L` and of `L D` (the
-/// formed columns, before scaling by `D^-1`) are kept row by row, `width` values a row, from
-/// `block` in [`Plan::lower`] and [`Plan::unscaled`]; the entries above the diagonal and a
-/// 2x2 pivot's coupling stay zero. `targets` is where the indexes of its updates of later
-/// columns start in [`Plan::targets`].
+/// columns) in order, then the last step's pattern; its columns are described from
+/// `columns` in [`Plan::columns`]. Its steps' formed columns, `Plan::formed[formed..end]`,
+/// keep their values (`L D` before scaling by `D^-1`) until the supernode is done, for the
+/// updates to read with its columns of `L`. `targets` is where the indexes of its updates
+/// of later columns start in [`Plan::targets`].
 #[derive(Debug, Clone, Copy)]
 struct Supernode {
     list: usize,
     len: usize,
     width: usize,
-    block: usize,
+    columns: usize,
+    formed: usize,
+    end: usize,
     targets: usize,
+}
+
+/// A column of a supernode, read by the updates straight from where its step leaves it:
+/// its entries of `L` at row `offset` and below start at `factor` in [`Factor::first`] (in
+/// [`Factor::second`] for the second column of a 2x2 step), its formed values at those rows
+/// at `formed` in [`Plan::formed`]. Copies in blocks of their own cost two stores an entry,
+/// as many as the rest of keeping a pivot.
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    second: bool,
+    factor: usize,
+    formed: usize,
+    offset: usize,
 }
 
 /// The identity of the next recorded elimination (0 stands for none).
@@ -75,8 +90,11 @@ static NEXT_PLAN: AtomicU64 = AtomicU64::new(1);
 /// `formed_start[node]`; the places are zero between refactorizations.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Plan {
-    /// The graph of the structure it was recorded on (a replay on another is void).
-    structure: BitMatrix,
+    /// The identity of the analysis it was recorded on, and its dimension and entries, which
+    /// decide the places of the values: a replay on another structure is void.
+    analysis: u64,
+    dimension: usize,
+    entries: Vec<(u32, u32)>,
     /// Its identity, new at every recording (see [`Factor::patterns`]).
     id: u64,
     steps: Vec<PlanStep>,
@@ -91,9 +109,8 @@ pub(crate) struct Plan {
     /// For every supernode, the places its updates go to: for each of its rows `q` after its
     /// columns, those of rows `q..` in the formed column of row `q`'s node.
     targets: Vec<u32>,
-    /// The supernodes' columns of `L` and `L D`, as factorized in this replay.
-    lower: Vec<f64>,
-    unscaled: Vec<f64>,
+    /// The supernodes' columns, concatenated.
+    columns: Vec<Column>,
     /// Multiply-adds of a refactorization along the plan.
     multiply_adds: usize,
 }
@@ -134,7 +151,11 @@ impl Plan {
     /// factorization of a matrix of `analysis`.
     pub(crate) fn record(&mut self, analysis: &Analysis, steps: &[Step], rows: &[usize]) {
         let n = analysis.dimension();
-        self.structure.copy_from(analysis.adjacency());
+        self.analysis = analysis.id();
+        self.dimension = n;
+        self.entries.clear();
+        self.entries
+            .extend_from_slice(analysis.normalized_entries());
         self.id = NEXT_PLAN.fetch_add(1, Ordering::Relaxed);
         let mut position = vec![0; n];
         let mut step_of = vec![0; n];
@@ -238,18 +259,14 @@ impl Plan {
             && earlier[rank..] == self.rows[step.start..step.end]
     }
 
-    /// Groups the steps into supernodes (maximal runs whose patterns nest), lists their rows
-    /// and lays out their blocks.
+    /// Groups the steps into supernodes (maximal runs whose patterns nest) and lists their
+    /// rows.
     fn group_supernodes(&mut self) {
         self.supernodes.clear();
         self.lists.clear();
-        let mut block = 0;
         for s in 0..self.steps.len() {
             let step = self.steps[s];
             if s == 0 || !self.nests(self.steps[s - 1], step) {
-                if let Some(last) = self.supernodes.last() {
-                    block += last.len * last.width;
-                }
                 let list = self.lists.len();
                 self.lists.push(step.pivot);
                 if step.partner != NO_PARTNER {
@@ -261,7 +278,9 @@ impl Plan {
                     list,
                     len: self.lists.len() - list,
                     width: 0,
-                    block,
+                    columns: 0,
+                    formed: 0,
+                    end: 0,
                     targets: 0,
                 });
             }
@@ -274,9 +293,6 @@ impl Plan {
             self.steps[s].column = supernode.width;
             supernode.width += step.rank();
         }
-        if let Some(last) = self.supernodes.last() {
-            block += last.len * last.width;
-        }
         if let Some(step) = self.steps.last_mut() {
             step.last = true;
         }
@@ -287,25 +303,42 @@ impl Plan {
             let later = supernode.len - supernode.width;
             targets += later * (later + 1) / 2;
         }
-        self.lower.clear();
-        self.lower.resize(block, 0.0);
-        self.unscaled.clear();
-        self.unscaled.resize(block, 0.0);
     }
 
-    /// Places every node's formed column in `formed` (zeroed), in step order.
+    /// Places every node's formed column in `formed` (zeroed), in step order, and describes
+    /// the supernodes' columns.
     fn lay_out_formed(&mut self, n: usize) {
         self.formed_start.clear();
         self.formed_start.resize(n, 0);
+        self.columns.clear();
         let mut next = 0;
         for step in &mut self.steps {
+            let supernode = &mut self.supernodes[step.supernode];
+            if step.column == 0 {
+                supernode.columns = self.columns.len();
+                supernode.formed = next;
+            }
             step.formed = next;
             self.formed_start[step.pivot] = next;
+            let offset = step.column + step.rank();
+            self.columns.push(Column {
+                second: false,
+                factor: step.start,
+                formed: next + step.rank(),
+                offset,
+            });
             next += step.rank() + step.len();
             if step.partner != NO_PARTNER {
                 self.formed_start[step.partner] = next;
+                self.columns.push(Column {
+                    second: true,
+                    factor: step.start,
+                    formed: next + 1,
+                    offset,
+                });
                 next += 1 + step.len();
             }
+            supernode.end = next;
         }
         self.formed.clear();
         self.formed.resize(next, 0.0);
@@ -321,15 +354,55 @@ impl Plan {
         self.steps.clear();
     }
 
-    /// True when the plan was recorded on this structure.
+    /// True when the plan was recorded on this structure: on this analysis (or a clone), or
+    /// on another of the same entries in the same order, which decide the graph and the
+    /// places of the values (another order of them would put the values in wrong places).
     pub(crate) fn fits(&self, analysis: &Analysis) -> bool {
-        !self.steps.is_empty() && self.structure == *analysis.adjacency()
+        !self.steps.is_empty()
+            && (self.analysis == analysis.id()
+                || (self.dimension == analysis.dimension()
+                    && self.entries == analysis.normalized_entries()))
     }
 
     /// Refactorizes `values` along the plan into `out`, testing every pivot with MA27/MA57's
     /// threshold rule at `threshold`; `None` (with `out` partly written and the work space
     /// clean) at the first pivot that fails.
+    ///
+    /// Compiled for AVX2 too where the processor has it: the default x86-64 target's
+    /// two-operand SSE2 code takes a register copy for most products, and its vectors are
+    /// half as wide. The same operations in the same order either way (AVX2 has no fused
+    /// multiply-add), so the same results bit for bit.
     pub(crate) fn replay(
+        &mut self,
+        analysis: &Analysis,
+        values: &[f64],
+        threshold: f64,
+        out: Factor<'_>,
+    ) -> Option<Inertia> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2.
+            return unsafe { self.replay_avx2(analysis, values, threshold, out) };
+        }
+        self.replay_along(analysis, values, threshold, out)
+    }
+
+    /// [`Self::replay`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn replay_avx2(
+        &mut self,
+        analysis: &Analysis,
+        values: &[f64],
+        threshold: f64,
+        out: Factor<'_>,
+    ) -> Option<Inertia> {
+        self.replay_along(analysis, values, threshold, out)
+    }
+
+    /// The body of [`Self::replay`], with everything it calls inlined into both versions.
+    #[inline(always)]
+    fn replay_along(
         &mut self,
         analysis: &Analysis,
         values: &[f64],
@@ -363,14 +436,14 @@ impl Plan {
             let step = self.steps[s];
             let supernode = self.supernodes[step.supernode];
             if step.column > 0 {
-                self.update_within(supernode, step, step.formed, step.column);
+                self.update_within(supernode, step, step.formed, step.column, &out);
             }
             let kept = if step.partner == NO_PARTNER {
                 self.finish_one(step, threshold, &matrix, &mut inertia, &mut out, fresh)
             } else {
                 if step.column > 0 {
                     let partner = step.formed + 2 + step.len();
-                    self.update_within(supernode, step, partner, step.column + 1);
+                    self.update_within(supernode, step, partner, step.column + 1, &out);
                 }
                 self.finish_two(step, threshold, &mut inertia, &mut out, fresh)
             };
@@ -380,7 +453,8 @@ impl Plan {
             };
             out.steps.push(kept);
             if step.last {
-                self.update_later(supernode);
+                self.update_later(supernode, &out);
+                self.formed[supernode.formed..supernode.end].fill(0.0);
             }
         }
         *out.patterns = self.id;
@@ -390,90 +464,85 @@ impl Plan {
     /// Subtracts from the formed column at `start`, of the node at position `q` in
     /// `supernode` (of `step`), the contributions of the supernode's columns before `step`:
     /// its rows are the supernode's rows from `q` on.
-    fn update_within(&mut self, supernode: Supernode, step: PlanStep, start: usize, q: usize) {
-        let width = supernode.width;
-        let rows = supernode.block + q * width..supernode.block + supernode.len * width;
+    #[inline(always)]
+    fn update_within(
+        &mut self,
+        supernode: Supernode,
+        step: PlanStep,
+        start: usize,
+        q: usize,
+        out: &Factor<'_>,
+    ) {
         let count = supernode.len - q;
-        let formed = &mut self.formed[start..start + count];
-        let lower = &self.lower[rows.clone()];
-        let coefficients = &self.unscaled[rows.start..rows.start + step.column];
-        // SAFETY: `lower` holds the `count` rows of the supernode's `width` columns, and the
-        // targets `0..count` index `formed`.
+        assert!(start + count <= self.formed.len());
+        let columns = &self.columns[supernode.columns..supernode.columns + step.column];
+        let factor = [out.first.as_ptr(), out.second.as_ptr()];
+        // SAFETY: the columns before `step` hold the supernode's rows from q on (their
+        // patterns end with the supernode's), and so does the formed column at `start`.
         unsafe {
-            match *coefficients {
-                [a] => subtract(formed, count, |r| r, lower, width, &[a]),
-                [a, b] => subtract(formed, count, |r| r, lower, width, &[a, b]),
-                _ => subtract_any(formed, count, |r| r, lower, width, coefficients),
-            }
+            subtract_columns(
+                self.formed.as_mut_ptr(),
+                count,
+                |r| start + r,
+                columns,
+                q,
+                factor,
+            );
         }
     }
 
     /// Subtracts the contributions of the completed `supernode` from the formed columns of
-    /// its later rows (with the supernode's width fixed where it is narrow).
-    fn update_later(&mut self, supernode: Supernode) {
-        match supernode.width {
-            1 => self.update_later_narrow::<1>(supernode),
-            2 => self.update_later_narrow::<2>(supernode),
-            3 => self.update_later_narrow::<3>(supernode),
-            4 => self.update_later_narrow::<4>(supernode),
-            _ => self.update_later_wide(supernode),
-        }
-    }
-
-    /// [`Self::update_later`] for a supernode of `W` columns.
-    fn update_later_narrow<const W: usize>(&mut self, supernode: Supernode) {
-        let (len, block) = (supernode.len, supernode.block);
-        let later = len - W;
-        let lower = &self.lower[block..block + len * W];
-        let unscaled = &self.unscaled[block..block + len * W];
-        let targets = &self.targets[supernode.targets..supernode.targets + later * (later + 1) / 2];
-        let mut at = 0;
-        for q in W..len {
-            let count = len - q;
-            // SAFETY: row q < len is in the block; the rows from W on take `len - q` targets
-            // each, `targets.len()` together.
-            let (coefficients, targets, lower) = unsafe {
-                (
-                    unscaled.get_unchecked(q * W..(q + 1) * W),
-                    targets.get_unchecked(at..at + count),
-                    lower.get_unchecked(q * W..),
-                )
-            };
-            let coefficients: &[f64; W] = coefficients.try_into().expect("W values");
-            // SAFETY: `lower` holds rows q..len of the block; every target is a place in
-            // `formed` (`Places::fill` finds each among its column's rows).
-            unsafe {
-                subtract(
-                    &mut self.formed,
-                    count,
-                    |r| targets[r] as usize,
-                    lower,
-                    W,
-                    coefficients,
-                );
+    /// its later rows, eight of its columns at a time (each eight's sum subtracted on its own,
+    /// in order, as [`subtract_columns`] does).
+    #[inline(always)]
+    fn update_later(&mut self, supernode: Supernode, out: &Factor<'_>) {
+        let columns = supernode.columns..supernode.columns + supernode.width;
+        for first in columns.step_by(8) {
+            match (supernode.columns + supernode.width - first).min(8) {
+                1 => self.update_later_piece::<1>(supernode, first, out),
+                2 => self.update_later_piece::<2>(supernode, first, out),
+                3 => self.update_later_piece::<3>(supernode, first, out),
+                4 => self.update_later_piece::<4>(supernode, first, out),
+                5 => self.update_later_piece::<5>(supernode, first, out),
+                6 => self.update_later_piece::<6>(supernode, first, out),
+                7 => self.update_later_piece::<7>(supernode, first, out),
+                _ => self.update_later_piece::<8>(supernode, first, out),
             }
-            at += count;
         }
     }
 
-    /// [`Self::update_later`] for a supernode of any width.
-    fn update_later_wide(&mut self, supernode: Supernode) {
-        let mut at = supernode.targets;
-        let width = supernode.width;
-        let end = supernode.block + supernode.len * width;
-        for q in width..supernode.len {
-            let count = supernode.len - q;
-            let row = supernode.block + q * width;
-            let targets = &self.targets[at..at + count];
-            // SAFETY: as in `update_later_narrow`.
+    /// [`Self::update_later`] for the `W` columns of `supernode` from `first` in
+    /// [`Self::columns`].
+    #[inline(always)]
+    fn update_later_piece<const W: usize>(
+        &mut self,
+        supernode: Supernode,
+        first: usize,
+        out: &Factor<'_>,
+    ) {
+        let len = supernode.len;
+        let later = len - supernode.width;
+        let columns: &[Column; W] = (self.columns[first..first + W])
+            .try_into()
+            .expect("W columns");
+        let targets = &self.targets[supernode.targets..supernode.targets + later * (later + 1) / 2];
+        let formed = self.formed.as_mut_ptr();
+        let bases = Bases::new(columns, [out.first.as_ptr(), out.second.as_ptr()], formed);
+        let mut at = 0;
+        for q in supernode.width..len {
+            let count = len - q;
+            // SAFETY: the rows after the supernode's columns take `len - q` targets each,
+            // `targets.len()` together; the columns hold the rows from q on; every target is
+            // a place in `formed` (`Places::fill` finds each among its column's rows).
             unsafe {
-                subtract_any(
-                    &mut self.formed,
+                let targets = targets.get_unchecked(at..at + count);
+                let (rows, coefficients) = bases.at(q);
+                subtract(
+                    formed,
                     count,
-                    |r| targets[r] as usize,
-                    &self.lower[row..end],
-                    width,
-                    &self.unscaled[row..row + width],
+                    |r| *targets.get_unchecked(r) as usize,
+                    &rows,
+                    &coefficients,
                 );
             }
             at += count;
@@ -482,8 +551,9 @@ impl Plan {
 
     /// The 1x1 pivot of `step` from its formed column, kept if it is not zero and passes the
     /// threshold test, counted into `inertia`. The threshold test follows the keeping, whose
-    /// pass over the column finds its peak too; a failing pivot's column stays in `out` and
-    /// the blocks, which the abandoned replay does not read.
+    /// pass over the column finds its peak too; a failing pivot's column stays in `out`,
+    /// which the abandoned replay does not read.
+    #[inline(always)]
     fn finish_one(
         &mut self,
         step: PlanStep,
@@ -512,6 +582,7 @@ impl Plan {
     /// The 2x2 pivot of `step` from its two formed columns, kept if it is nonsingular and
     /// passes the threshold test `|D^-1| (lambda_p, lambda_r)^T <= 1 / threshold`, counted
     /// into `inertia`.
+    #[inline(always)]
     fn finish_two(
         &mut self,
         step: PlanStep,
@@ -527,8 +598,8 @@ impl Plan {
         if det.abs() <= ZERO_PIVOT_RELATIVE * scale * scale {
             return None;
         }
-        let peak = |column: &[f64]| column.iter().fold(0.0, |m, x| larger(m, x.abs()));
         let len = step.len();
+        let peak = |column: &[f64]| column.iter().fold(0.0, |m, x| larger(m, x.abs()));
         let lambda_p = peak(&self.formed[p + 2..p + 2 + len]);
         let lambda_r = peak(&self.formed[r + 1..r + 1 + len]);
         let bound = det.abs() / threshold;
@@ -542,9 +613,9 @@ impl Plan {
     }
 
     /// Keeps the 1x1 pivot `d` of `step`: its column of `L` into `out` (with its pattern if
-    /// `fresh`) and, with the formed column, into its supernode's block; zeroes the formed
-    /// column; returns the step and the largest magnitude in its formed column (below the
-    /// pivot).
+    /// `fresh`); returns the step and the largest magnitude in its formed column (below the
+    /// pivot), which stays for the updates until its supernode is done.
+    #[inline(always)]
     fn keep_one(
         &mut self,
         step: PlanStep,
@@ -553,32 +624,13 @@ impl Plan {
         fresh: bool,
     ) -> (Step, f64) {
         let inverse = 1.0 / d;
-        let supernode = self.supernodes[step.supernode];
-        let width = supernode.width;
         let pattern = step.start..step.end;
         let start = step.formed;
-        self.formed[start] = 0.0;
-        let formed = &mut self.formed[start + 1..start + 1 + step.len()];
-        // Row k of the pattern is row column + 1 + k of the supernode.
-        let block = supernode.block + (step.column + 1) * width + step.column;
-        assert!(step.len() == 0 || block + (step.len() - 1) * width < self.lower.len());
-        assert_eq!(self.lower.len(), self.unscaled.len());
-        let (lower, unscaled) = (&mut self.lower, &mut self.unscaled);
+        let formed = &self.formed[start + 1..start + 1 + step.len()];
         let mut lambda = 0.0;
-        for (k, (x, first)) in formed
-            .iter_mut()
-            .zip(&mut out.first[pattern.clone()])
-            .enumerate()
-        {
-            let x = std::mem::take(x);
+        for (&x, first) in formed.iter().zip(&mut out.first[pattern.clone()]) {
             lambda = larger(lambda, x.abs());
-            let l = x * inverse;
-            *first = l;
-            // SAFETY: inside the blocks by the assertions.
-            unsafe {
-                *lower.get_unchecked_mut(block + k * width) = l;
-                *unscaled.get_unchecked_mut(block + k * width) = x;
-            }
+            *first = x * inverse;
         }
         if fresh {
             out.rows[pattern.clone()].copy_from_slice(&self.rows[pattern.clone()]);
@@ -594,6 +646,7 @@ impl Plan {
     }
 
     /// Keeps the accepted 2x2 pivot `[a, b, c]` of `step` like [`Self::keep_one`].
+    #[inline(always)]
     fn keep_two(
         &mut self,
         step: PlanStep,
@@ -603,27 +656,18 @@ impl Plan {
     ) -> Step {
         let det = a * c - b * b;
         let inverse = [c / det, -b / det, a / det];
-        let supernode = self.supernodes[step.supernode];
-        let width = supernode.width;
-        let (p, r) = (step.formed, step.formed + 2 + step.len());
-        self.formed[p..p + 2].fill(0.0);
-        self.formed[r] = 0.0;
-        let mut at = supernode.block + (step.column + 2) * width + step.column;
-        for (offset, k) in (step.start..step.end).enumerate() {
-            let c1 = std::mem::take(&mut self.formed[p + 2 + offset]);
-            let c2 = std::mem::take(&mut self.formed[r + 1 + offset]);
-            let (l1, l2) = (
-                c1 * inverse[0] + c2 * inverse[1],
-                c1 * inverse[1] + c2 * inverse[2],
-            );
-            if fresh {
-                out.rows[k] = self.rows[k];
-            }
-            out.first[k] = l1;
-            out.second[k] = l2;
-            self.lower[at..at + 2].copy_from_slice(&[l1, l2]);
-            self.unscaled[at..at + 2].copy_from_slice(&[c1, c2]);
-            at += width;
+        let len = step.len();
+        let (p, r) = (step.formed, step.formed + 2 + len);
+        let pattern = step.start..step.end;
+        let columns =
+            (self.formed[p + 2..p + 2 + len].iter()).zip(&self.formed[r + 1..r + 1 + len]);
+        let factor = (out.first[pattern.clone()].iter_mut()).zip(&mut out.second[pattern.clone()]);
+        for ((l1, l2), (&c1, &c2)) in factor.zip(columns) {
+            *l1 = c1 * inverse[0] + c2 * inverse[1];
+            *l2 = c1 * inverse[1] + c2 * inverse[2];
+        }
+        if fresh {
+            out.rows[pattern.clone()].copy_from_slice(&self.rows[pattern]);
         }
         Step::Two {
             first: step.pivot,
@@ -768,71 +812,149 @@ fn larger(m: f64, x: f64) -> f64 {
     if x > m { x } else { m }
 }
 
-/// `formed[target(r)] -= lower[r * stride..][..width] . coefficients` for `r` in `0..count`,
-/// with `width` the length of `coefficients`, up to eight columns at a time.
+/// `formed[target(r)] -= sum` over the rows `r` in `0..count` from row `q` on, with `sum`
+/// the products of the `columns`' entries of `L` in row `q + r` and their formed values in
+/// row `q` (the coefficients), eight columns at a time (each eight's sum subtracted on its
+/// own, in order). `factor` is [`Factor::first`] and [`Factor::second`].
 ///
 /// # Safety
 ///
-/// As for [`subtract`], with `width` for `W`.
+/// Every column holds the rows `q..q + count` (`offset <= q`, its entries of `L` and formed
+/// values that far within their arrays), no target is among them, and every `target(r)`
+/// is an index of `formed`.
 #[inline(always)]
-unsafe fn subtract_any(
-    formed: &mut [f64],
+unsafe fn subtract_columns(
+    formed: *mut f64,
     count: usize,
     target: impl Fn(usize) -> usize + Copy,
-    lower: &[f64],
-    stride: usize,
-    coefficients: &[f64],
+    columns: &[Column],
+    q: usize,
+    factor: [*const f64; 2],
 ) {
-    for (piece, part) in coefficients.chunks(8).enumerate() {
-        let lower = &lower[8 * piece..];
-        // SAFETY: a piece's rows lie within the rows of all `width` columns.
+    for columns in columns.chunks(8) {
+        // SAFETY: by the caller's promise.
         unsafe {
-            match part.len() {
-                1 => subtract(formed, count, target, lower, stride, fixed::<1>(part)),
-                2 => subtract(formed, count, target, lower, stride, fixed::<2>(part)),
-                3 => subtract(formed, count, target, lower, stride, fixed::<3>(part)),
-                4 => subtract(formed, count, target, lower, stride, fixed::<4>(part)),
-                5 => subtract(formed, count, target, lower, stride, fixed::<5>(part)),
-                6 => subtract(formed, count, target, lower, stride, fixed::<6>(part)),
-                7 => subtract(formed, count, target, lower, stride, fixed::<7>(part)),
-                _ => subtract(formed, count, target, lower, stride, fixed::<8>(part)),
+            match columns.len() {
+                1 => subtract_piece::<1>(formed, count, target, columns, q, factor),
+                2 => subtract_piece::<2>(formed, count, target, columns, q, factor),
+                3 => subtract_piece::<3>(formed, count, target, columns, q, factor),
+                4 => subtract_piece::<4>(formed, count, target, columns, q, factor),
+                5 => subtract_piece::<5>(formed, count, target, columns, q, factor),
+                6 => subtract_piece::<6>(formed, count, target, columns, q, factor),
+                7 => subtract_piece::<7>(formed, count, target, columns, q, factor),
+                _ => subtract_piece::<8>(formed, count, target, columns, q, factor),
             }
         }
     }
 }
 
-/// `part` as an array of its known length `W`.
-#[inline(always)]
-fn fixed<const W: usize>(part: &[f64]) -> &[f64; W] {
-    part.try_into().expect("a piece of W columns")
-}
-
-/// [`subtract_any`] for `W` columns, whose coefficients stay in registers.
+/// [`subtract_columns`] for a piece of `W` columns.
 ///
 /// # Safety
 ///
-/// `lower` holds the `count` rows, `stride` apart and `W` values each
-/// (`(count - 1) * stride + W <= lower.len()`), and every `target(r)` is an index of
-/// `formed`.
+/// As for [`subtract_columns`].
 #[inline(always)]
-unsafe fn subtract<const W: usize>(
-    formed: &mut [f64],
+unsafe fn subtract_piece<const W: usize>(
+    formed: *mut f64,
     count: usize,
     target: impl Fn(usize) -> usize,
-    lower: &[f64],
-    stride: usize,
+    columns: &[Column],
+    q: usize,
+    factor: [*const f64; 2],
+) {
+    let columns: &[Column; W] = columns.try_into().expect("W columns");
+    // SAFETY: by the caller's promise.
+    unsafe {
+        let (rows, coefficients) = Bases::new(columns, factor, formed).at(q);
+        subtract(formed, count, target, &rows, &coefficients);
+    }
+}
+
+/// For `W` columns, where their entries of `L` and their formed values of row 0 of their
+/// supernode would be (outside the arrays above a column's rows, hence wrapping pointers):
+/// every row's are a fixed offset from these.
+struct Bases<const W: usize> {
+    rows: [*const f64; W],
+    formed: [*const f64; W],
+}
+
+impl<const W: usize> Bases<W> {
+    /// The bases of `columns`, with `factor` [`Factor::first`] and [`Factor::second`].
+    #[inline(always)]
+    fn new(columns: &[Column; W], factor: [*const f64; 2], formed: *const f64) -> Self {
+        Self {
+            rows: std::array::from_fn(|k| {
+                let column = columns[k];
+                (factor[column.second as usize].wrapping_add(column.factor))
+                    .wrapping_sub(column.offset)
+            }),
+            formed: std::array::from_fn(|k| {
+                let column = columns[k];
+                formed
+                    .wrapping_add(column.formed)
+                    .wrapping_sub(column.offset)
+            }),
+        }
+    }
+
+    /// Where the columns' entries of `L` from row `q` on start, and their formed values in
+    /// row `q`.
+    ///
+    /// # Safety
+    ///
+    /// Every column holds row `q`.
+    #[inline(always)]
+    unsafe fn at(&self, q: usize) -> ([*const f64; W], [f64; W]) {
+        // SAFETY: by the caller's promise, row q of every column is within its arrays.
+        unsafe {
+            (
+                std::array::from_fn(|k| self.rows[k].wrapping_add(q)),
+                std::array::from_fn(|k| *self.formed[k].wrapping_add(q)),
+            )
+        }
+    }
+}
+
+/// `formed[target(r)] -= rows[0][r] * coefficients[0] + rows[1][r] * coefficients[1] + ...`
+/// (summed left to right) for `r` in `0..count`, with the `W` coefficients in registers.
+///
+/// # Safety
+///
+/// Every row pointer reads `count` values, none a target, and every `target(r)` is an
+/// index of `formed`.
+#[inline(always)]
+unsafe fn subtract<const W: usize>(
+    formed: *mut f64,
+    count: usize,
+    target: impl Fn(usize) -> usize,
+    rows: &[*const f64; W],
     coefficients: &[f64; W],
 ) {
-    debug_assert!(count == 0 || (count - 1) * stride + W <= lower.len());
-    for r in 0..count {
+    // Four rows at a time: their sums, each in its own order, take one vector instruction
+    // per operation from adjacent entries.
+    let groups = count / 4 * 4;
+    for r in (0..groups).step_by(4) {
+        // SAFETY: by the caller's promise, r + 3 < count.
+        unsafe {
+            let mut sum: [f64; 4] = std::array::from_fn(|i| *rows[0].add(r + i) * coefficients[0]);
+            for k in 1..W {
+                for (i, sum) in sum.iter_mut().enumerate() {
+                    *sum += *rows[k].add(r + i) * coefficients[k];
+                }
+            }
+            for (i, &sum) in sum.iter().enumerate() {
+                *formed.add(target(r + i)) -= sum;
+            }
+        }
+    }
+    for r in groups..count {
         // SAFETY: by the caller's promise.
         unsafe {
-            let l = lower.get_unchecked(r * stride..r * stride + W);
-            let mut sum = l[0] * coefficients[0];
+            let mut sum = *rows[0].add(r) * coefficients[0];
             for k in 1..W {
-                sum += l[k] * coefficients[k];
+                sum += *rows[k].add(r) * coefficients[k];
             }
-            *formed.get_unchecked_mut(target(r)) -= sum;
+            *formed.add(target(r)) -= sum;
         }
     }
 }
@@ -875,6 +997,73 @@ mod tests {
             .map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum::<f64>() - b[i])
             .collect();
         amax(&r) / (amax(a) * amax(&x) + amax(&b))
+    }
+
+    /// The AVX2 build of a replay computes bit for bit what the portable one does, with
+    /// supernodes wider than a piece of eight columns that update later rows, and 2x2
+    /// pivots: ten nodes coupled to each other and to five hubs, which also couple to each
+    /// other and to twenty more (the ten are eliminated first, together); half of the
+    /// diagonal is zero.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_replay_is_the_portable_one_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let n = 35;
+        let coupled = |i: usize, j: usize| i < 10 && j < 15 || (10..15).contains(&i) || i >= 15;
+        let entries: Vec<(usize, usize)> = (0..n)
+            .flat_map(|i| (i..n).map(move |j| (i, j)))
+            .filter(|&(i, j)| coupled(i, j))
+            .collect();
+        let mut next = numbers(17);
+        let mut values: Vec<f64> = (entries.iter())
+            .map(|&(i, j)| {
+                if i != j {
+                    next()
+                } else if i % 2 == 0 {
+                    0.0
+                } else {
+                    4.0
+                }
+            })
+            .collect();
+        let analysis = Analysis::new(n, &entries).unwrap();
+        let mut factor = Factorization::new(&analysis);
+        factor.factor(&analysis, &values).unwrap();
+        let plan = factor.lean_plan().clone();
+        assert!(
+            plan.supernodes
+                .iter()
+                .any(|s| s.width > 8 && s.len > s.width)
+        );
+        assert!(plan.steps.iter().any(|s| s.partner != NO_PARTNER));
+        for v in &mut values {
+            *v *= 1.0 + 1e-3 * next();
+        }
+        let replay = |avx2: bool| {
+            let mut plan = plan.clone();
+            let (mut steps, mut rows, mut first, mut second, mut patterns) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new(), 0);
+            let out = Factor {
+                steps: &mut steps,
+                rows: &mut rows,
+                first: &mut first,
+                second: &mut second,
+                patterns: &mut patterns,
+            };
+            let inertia = if avx2 {
+                // SAFETY: the processor has AVX2.
+                unsafe { plan.replay_avx2(&analysis, &values, 1e-8, out) }
+            } else {
+                plan.replay_along(&analysis, &values, 1e-8, out)
+            };
+            let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            (inertia, rows, bits(&first), bits(&second))
+        };
+        let portable = replay(false);
+        assert!(portable.0.is_some());
+        assert_eq!(portable, replay(true));
     }
 
     /// A dense matrix with a zero diagonal goes through Bunch-Kaufman's 2x2 pivots: its

@@ -512,6 +512,31 @@ fn another_structure_of_the_same_dimension_is_not_replayed() {
     assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
 }
 
+/// A recorded factorization fits every analysis of its entries in their order: a clone and
+/// a separate analysis of the same entries replay it; the same entries in reverse order (the
+/// same graph, other places for the values) are factorized afresh, and correctly.
+#[test]
+fn a_recording_fits_analyses_of_the_same_entries_in_the_same_order() {
+    let mut rng = Lcg(41);
+    let matrix = kkt(50, 25, 0.0, 0.0, &mut rng);
+    let analysis = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    let mut factor = Factorization::new(&analysis);
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    check_values(&mut factor, &analysis.clone(), &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (1, 0));
+    let again = Analysis::new(matrix.n, &matrix.entries).unwrap();
+    check_values(&mut factor, &again, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (2, 0));
+    let reversed = Sparse {
+        n: matrix.n,
+        entries: matrix.entries.iter().rev().copied().collect(),
+        values: matrix.values.iter().rev().copied().collect(),
+    };
+    let reversed_analysis = Analysis::new(reversed.n, &reversed.entries).unwrap();
+    check_values(&mut factor, &reversed_analysis, &reversed, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (2, 0));
+}
+
 /// Recorded 1x1 pivots that fell below the dynamic choice's threshold but stay above the
 /// replay's are kept: with the Hessian block scaled between the two thresholds against the
 /// Jacobian, the refactorization replays to the end, with the inertia of a fresh dynamic
