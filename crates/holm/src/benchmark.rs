@@ -180,19 +180,22 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// full/min-dual-infeas, `max_soc 0`, bound pushes of 0.01 and `perturb_dec_fact 0.6`: none
 /// lowered the median iterations on most types, several cost success on Cnt&Cnt.
 ///
-/// `min_refinement_steps 0`: IPOPT still measures every search direction's residual and
-/// refines while it is above `residual_ratio_max` (1e-10), but no longer refines once
-/// unconditionally. That step cost a solve and a residual per direction and saved none:
-/// the same medians of iterations and successes, 5-9% less time on every type.
+/// With the exact Hessian, `min_refinement_steps 0`: IPOPT still measures every search
+/// direction's residual and refines while it is above `residual_ratio_max` (1e-10), but no
+/// longer refines once unconditionally. That step cost a solve and a residual per direction
+/// and saved none: the same medians of iterations and successes, 5-9% less time on every
+/// type. The limited-memory solves keep it: without it their successes fell on four types
+/// (e.g. Cnt2Sw 11 to 6 of 15, Cnt&Sw2Cnt 4 to 2).
 pub fn solver(hessian: HessianMode) -> IpoptSolver {
-    IpoptSolver::new(
-        IpoptOptions::default()
-            .hessian(hessian)
-            .max_iterations(3000)
-            .number("bound_push", 0.1)
-            .number("bound_frac", 0.1)
-            .integer("min_refinement_steps", 0),
-    )
+    let options = IpoptOptions::default()
+        .hessian(hessian)
+        .max_iterations(3000)
+        .number("bound_push", 0.1)
+        .number("bound_frac", 0.1);
+    IpoptSolver::new(match hessian {
+        HessianMode::Exact => options.integer("min_refinement_steps", 0),
+        HessianMode::LimitedMemory => options,
+    })
 }
 
 /// [`solver`] with IPOPT's bound relaxation off and its accepted constraint violation
