@@ -84,7 +84,10 @@ fn candidates() -> Vec<PathBuf> {
 fn load_kkt_library() -> Result<PathBuf, String> {
     let found = candidates().into_iter().find(|p| p.is_file());
     let Some(path) = found else {
-        return Err(format!("{} not found", dcm_kkt::LIBRARY_FILE_NAME));
+        return Err(format!(
+            "{} not found in the binary's directory or its `deps/` (set {KKT_LIBRARY_VARIABLE} to its path)",
+            dcm_kkt::LIBRARY_FILE_NAME
+        ));
     };
     // SAFETY: the library is this workspace's `dcm-kkt`, whose initializers only set up Rust
     // statics; it is never unloaded (the handle is leaked below).

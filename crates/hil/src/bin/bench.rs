@@ -60,7 +60,14 @@ enum Command {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    // On stderr, so that --json output stays one document: without dcm-kkt every IPOPT solve
+    // falls back to MUMPS, several times slower on these systems.
+    match dcm_nlp::kkt_library() {
+        Ok(path) => eprintln!("KKT systems: dcm-kkt ({})", path.display()),
+        Err(reason) => eprintln!("KKT systems: MUMPS, because dcm-kkt is unavailable: {reason}"),
+    }
+    match cli.command {
         Command::Holm {
             json,
             verbose,
