@@ -855,3 +855,43 @@ fn seeded_columns_match_the_weighted_dual_sum_exactly() {
         }
     }
 }
+
+/// `z0^2 z1` with a hand-written Hessian that is `error` off in its (0, 1) entry.
+struct HandProduct {
+    error: f64,
+}
+
+impl LocalFunction<2, 1> for HandProduct {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, z: &SVector<D, 2>) -> SVector<D, 1> {
+        SVector::from([z[0] * z[0] * z[1]])
+    }
+
+    fn hand_weighted_hessian(
+        &self,
+        z: &SVector<f64, 2>,
+        weights: &SVector<f64, 1>,
+    ) -> Option<nalgebra::SMatrix<f64, 2, 2>> {
+        let w = weights[0];
+        let mixed = 2.0 * w * z[0] + self.error;
+        Some(nalgebra::SMatrix::<f64, 2, 2>::new(
+            2.0 * w * z[1],
+            mixed,
+            mixed,
+            0.0,
+        ))
+    }
+}
+
+#[test]
+fn hand_derivative_error_sees_wrong_and_nan_entries_and_only_hand_written_ones() {
+    use dcm_nlp::compose::hand_derivative_error;
+    let (z, w) = (SVector::from([0.7, -1.3]), SVector::from([2.5]));
+    let error = |e: f64| hand_derivative_error(&HandProduct { error: e }, &z, &w).unwrap();
+    assert!(error(0.0) < 1e-15);
+    assert!((error(1e-3) - 1e-3 / 3.5).abs() < 1e-12);
+    assert_eq!(error(f64::NAN), f64::INFINITY);
+    assert_eq!(
+        hand_derivative_error(&SumOfSquares, &SVector::from([1.0; 4]), &w),
+        None
+    );
+}

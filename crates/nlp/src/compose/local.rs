@@ -68,8 +68,9 @@ where
 }
 
 /// The largest difference between a family's hand-written derivatives and its duals at `z`
-/// with `weights`, each entry relative to `max(1, |dual entry|)`; `None` if the family
-/// writes neither by hand. A right derivative differs by rounding only (about 1e-13).
+/// with `weights`, each entry relative to `max(1, |dual entry|)` (infinite where either is
+/// NaN); `None` if the family writes neither by hand. A right derivative differs by rounding
+/// only (about 1e-13).
 pub fn hand_derivative_error<F, const N: usize, const M: usize>(
     f: &F,
     z: &SVector<f64, N>,
@@ -81,7 +82,10 @@ where
     let relative = |hand: &[f64], dual: &[f64]| {
         hand.iter()
             .zip(dual)
-            .map(|(h, d)| (h - d).abs() / d.abs().max(1.0))
+            .map(|(h, d)| {
+                let error = (h - d).abs() / d.abs().max(1.0);
+                if error.is_nan() { f64::INFINITY } else { error }
+            })
             .fold(0.0, f64::max)
     };
     let jacobian = f.hand_jacobian(z).map(|(value, jacobian)| {
