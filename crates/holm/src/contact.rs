@@ -168,6 +168,7 @@ pub(crate) fn rotation_rate(rotation: &UnitComplex<f64>, v: Vector2<f64>) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::benchmark::Lcg;
     use dcm_model::Shape;
     use dcm_nlp::compose::hand_derivative_error;
 
@@ -185,13 +186,8 @@ mod tests {
                 skew: 0.4,
             },
         ];
-        let mut state = 11_u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-        };
+        let mut lcg = Lcg::new(11);
+        let mut next = || 2.0 * lcg.next_unit() - 1.0;
         for shape in shapes {
             let chart = Arc::new(ContactChart::new(&shape.outline().unwrap()).unwrap());
             let family = ConeWrench { chart, mu: 0.5 };

@@ -123,9 +123,11 @@ impl LocalFunction<9, 2> for ObjectCollocation {
         let step = 1.0 / self.intervals as f64;
         let h = period * step;
         let ch2 = h * h / 12.0;
+        // d(h^2/12)/dh.
+        let ch = h / 6.0;
         let wrenches = z[5] + z[6] + z[7] + z[8];
         // d I / d h, I the impulse of `eval`.
-        let pose_rate = 0.5 * (y0 + y1) + 2.0 * h / 12.0 * (v0 - v1);
+        let pose_rate = 0.5 * (y0 + y1) + ch * (v0 - v1);
         let impulse_rate =
             0.5 * wrenches + (self.goal - pose_rate) * k + self.goal_velocity * d + self.lift;
         let velocity = [
@@ -140,7 +142,7 @@ impl LocalFunction<9, 2> for ObjectCollocation {
             1.0 - ch2 * m * k,
             ch2 * m * d - 0.5 * h,
             -ch2 * m * d - 0.5 * h,
-            -step * (0.5 * (v0 + v1) + 2.0 * h / 12.0 * self.acceleration_jump(z)),
+            -step * (0.5 * (v0 + v1) + ch * self.acceleration_jump(z)),
         ];
         let mut jacobian = SMatrix::<f64, 2, 9>::zeros();
         for j in 0..5 {
@@ -163,7 +165,7 @@ impl LocalFunction<9, 2> for ObjectCollocation {
         let (m, k, d) = (self.inverse_inertia, self.stiffness, self.damping);
         let step = 1.0 / self.intervals as f64;
         let h = period * step;
-        let ch = 2.0 * h / 12.0;
+        let ch = h / 6.0;
         let (wv, wp) = (weights[0], weights[1]);
         // d/dh of each Jacobian entry above (before its factor `step` on the T_p column).
         let column = [
@@ -211,22 +213,13 @@ impl LocalFunction<2, 1> for TotalTime {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::benchmark::Lcg;
     use dcm_nlp::compose::hand_derivative_error;
-
-    /// Pseudo-random numbers in [-1, 1).
-    fn samples(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            2.0 * ((state >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-        }
-    }
 
     #[test]
     fn hand_derivatives_of_the_collocation_match_its_duals() {
-        let mut next = samples(7);
+        let mut lcg = Lcg::new(7);
+        let mut next = || 2.0 * lcg.next_unit() - 1.0;
         for _ in 0..200 {
             let family = ObjectCollocation {
                 intervals: 1 + (3.0 * (next() + 1.0)) as usize,
