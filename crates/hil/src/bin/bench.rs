@@ -60,14 +60,11 @@ enum Command {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let cli = Cli::parse();
-    // On stderr, so that --json output stays one document: without dcm-kkt every IPOPT solve
-    // falls back to MUMPS, several times slower on these systems.
-    match dcm_nlp::kkt_library() {
-        Ok(path) => eprintln!("KKT systems: dcm-kkt ({})", path.display()),
-        Err(reason) => eprintln!("KKT systems: MUMPS, because dcm-kkt is unavailable: {reason}"),
+    let command = Cli::parse().command;
+    if !matches!(command, Command::Ik { .. }) {
+        report_kkt_solver();
     }
-    match cli.command {
+    match command {
         Command::Holm {
             json,
             verbose,
@@ -81,6 +78,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             leader,
         } => bilevel(json, tasks, verbose, leader),
         Command::Replan { json } => replan(json),
+    }
+}
+
+/// Which solver factorizes IPOPT's KKT systems, on stderr so that `--json` output stays one
+/// document: without dcm-kkt every solve falls back to MUMPS, several times slower here.
+fn report_kkt_solver() {
+    match dcm_nlp::kkt_library() {
+        Ok(path) => eprintln!("KKT systems: dcm-kkt ({})", path.display()),
+        Err(reason) => eprintln!("KKT systems: MUMPS, because dcm-kkt is unavailable: {reason}"),
     }
 }
 
