@@ -6,7 +6,9 @@
 //!
 //! KIND indexes `PrimitiveKind::ALL` (0 = Cnt2Cnt ... 5 = Cnt&Cnt2Sw); none: all six. The
 //! environment variable `EXTRA` may hold further IPOPT options as `NAME VALUE` pairs
-//! (integers, numbers with a decimal point, or strings), e.g. `EXTRA="mu_init 0.01"`.
+//! (integers, numbers with a decimal point, or strings), e.g. `EXTRA="mu_init 0.01"`. The
+//! variable `RUNS` may name other tasks than the table's `0..15` as a range `FIRST..END`, e.g.
+//! `RUNS=15..60`: tasks the options were not chosen on, to check a choice against.
 
 use std::error::Error;
 
@@ -38,13 +40,21 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
         *solver.options_mut() = options;
     }
+    let runs = match std::env::var("RUNS") {
+        Ok(range) => {
+            let (first, end) = range.split_once("..").ok_or("RUNS is FIRST..END")?;
+            first.parse::<usize>()?..end.parse::<usize>()?
+        }
+        Err(_) => 0..RUNS,
+    };
+    let count = runs.len();
     let mut summary = Vec::new();
     for kind in kinds {
         let primitive = benchmark_primitive(kind);
         let mut holm = HolmPrimitive::new(primitive, Settings::default(), &task(&primitive, 0)?)?;
         let (mut iters, mut times, mut ok) = (Vec::new(), Vec::new(), 0);
         let mut per_object = [Vec::new(), Vec::new(), Vec::new()];
-        for run in 0..RUNS {
+        for run in runs.clone() {
             let result = run_once(&mut holm, &task(&primitive, run)?, &solver)?;
             let ms = result.time.as_secs_f64() * 1e3;
             println!(
@@ -62,7 +72,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         }
         let objects = per_object.map(|mut v| median(&mut v));
         summary.push(format!(
-            "{:<11} {ok:>2}/{RUNS} iters {:>5.0} ms {:>7.2} | sphere {:>4.0} box {:>4.0} \
+            "{:<11} {ok:>2}/{count} iters {:>5.0} ms {:>7.2} | sphere {:>4.0} box {:>4.0} \
              parallelogram {:>4.0}",
             kind.name(),
             median(&mut iters),

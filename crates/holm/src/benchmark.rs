@@ -186,6 +186,17 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// and saved none: the same medians of iterations and successes, 5-9% less time on every
 /// type. The limited-memory solves keep it: without it their successes fell on four types
 /// (e.g. Cnt2Sw 11 to 6 of 15, Cnt&Sw2Cnt 4 to 2).
+///
+/// With the exact Hessian, also `barrier_tol_factor` 200 (instead of 10) and
+/// `mu_linear_decrease_factor` 0.1 (instead of 0.2): IPOPT lowers the barrier parameter once
+/// a barrier problem is solved to 200 mu instead of 10 mu, and then by ten instead of five.
+/// The Newton steps of one barrier problem had mostly polished a point that the next, smaller
+/// mu moves anyway. Chosen on a grid (`barrier_tol_factor` 100-100000, factor 0.05-0.4,
+/// `mu_init` 0.1/0.2, `mu_superlinear_decrease_power` 1.5/1.7) and checked on 45 tasks the
+/// grid did not see (`RUNS=15..60` of the `benchmark_runs` example): median iterations
+/// 36 / 37 / 31 / 32 / 26 / 41 -> 26 / 34 / 25 / 26 / 18 / 33 per type, all converged and
+/// verified. The limited-memory solves keep IPOPT's values: with these their successes went
+/// up on two types and down on one (Cnt&Sw2Cnt 5 to 3 of 15).
 pub fn solver(hessian: HessianMode) -> IpoptSolver {
     let options = IpoptOptions::default()
         .hessian(hessian)
@@ -193,7 +204,10 @@ pub fn solver(hessian: HessianMode) -> IpoptSolver {
         .number("bound_push", 0.1)
         .number("bound_frac", 0.1);
     IpoptSolver::new(match hessian {
-        HessianMode::Exact => options.integer("min_refinement_steps", 0),
+        HessianMode::Exact => options
+            .integer("min_refinement_steps", 0)
+            .number("barrier_tol_factor", 200.0)
+            .number("mu_linear_decrease_factor", 0.1),
         HessianMode::LimitedMemory => options,
     })
 }
