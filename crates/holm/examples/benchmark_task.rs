@@ -1,6 +1,6 @@
-//! Solves one task of the Table I benchmark with IPOPT's iteration table and timing
-//! statistics, then times the problem's callbacks at the solution: the tool behind the speed
-//! measurements of `dcm_holm::benchmark`.
+//! Solves one task of the Table I benchmark, with the benchmark's exact-Hessian options, and
+//! prints IPOPT's iteration table and timing statistics, then times the problem's callbacks
+//! at the solution: the tool behind the speed measurements of `dcm_holm::benchmark`.
 //!
 //! `cargo run --release -p dcm-holm --example benchmark_task -- KIND RUN [OPTION VALUE ...]`
 //!
@@ -11,9 +11,9 @@
 use std::error::Error;
 use std::time::{Duration, Instant};
 
-use dcm_holm::benchmark::{benchmark_primitive, task};
+use dcm_holm::benchmark::{benchmark_primitive, solver, task};
 use dcm_holm::{HolmPrimitive, PrimitiveKind, Settings};
-use dcm_nlp::{IpoptOptions, IpoptSolver, SparseNlp};
+use dcm_nlp::{HessianMode, IpoptSolver, SparseNlp};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -28,11 +28,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     if !args.len().is_multiple_of(2) {
         return Err(usage.into());
     }
-    let mut options = IpoptOptions::default()
-        .max_iterations(3000)
+    let mut options = solver(HessianMode::Exact)
+        .options()
+        .clone()
         .print_level(5)
-        .number("bound_push", 0.1)
-        .number("bound_frac", 0.1)
         .string("print_timing_statistics", "yes");
     for pair in args[2..].chunks_exact(2) {
         let (name, value) = (pair[0].clone(), &pair[1]);

@@ -197,34 +197,51 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// 36 / 37 / 31 / 32 / 26 / 41 -> 26 / 34 / 25 / 26 / 18 / 33 per type, all converged and
 /// verified. The limited-memory solves keep IPOPT's values: with these their successes went
 /// up on two types and down on one (Cnt&Sw2Cnt 5 to 3 of 15).
-pub fn solver(hessian: HessianMode) -> IpoptSolver {
+fn options(hessian: HessianMode) -> IpoptOptions {
     let options = IpoptOptions::default()
         .hessian(hessian)
         .max_iterations(3000)
         .number("bound_push", 0.1)
         .number("bound_frac", 0.1);
-    IpoptSolver::new(match hessian {
+    match hessian {
         HessianMode::Exact => options
             .integer("min_refinement_steps", 0)
             .number("barrier_tol_factor", 200.0)
             .number("mu_linear_decrease_factor", 0.1),
         HessianMode::LimitedMemory => options,
+    }
+}
+
+/// The solver of the Table I runs: [`options`], and with the exact Hessian
+/// `obj_scaling_factor` 10. The weighted cost of a benchmark task (1 kg objects) is of order
+/// 1 and its gradient far below IPOPT's scaling threshold (100), so the barrier terms
+/// outweighed it in the first iterations. The factor scales only what IPOPT sees: the scaled
+/// dual infeasibility it must bring under `tol` is ten times the true one, a tighter test,
+/// not a looser one. Against [`options`] alone on three disjoint task sets (`RUNS=0..15`,
+/// `15..60`, `60..120`), median iterations fell on 15 of the 18 type-set pairs (on
+/// `60..120`: 28 / 32 / 27 / 26 / 19 / 36 -> 25 / 29 / 22 / 22 / 18 / 32), stayed on two and
+/// rose by one on one, every run converged and verified. Factors of 3 and 100 did worse.
+pub fn solver(hessian: HessianMode) -> IpoptSolver {
+    IpoptSolver::new(match hessian {
+        HessianMode::Exact => options(hessian).number("obj_scaling_factor", 10.0),
+        HessianMode::LimitedMemory => options(hessian),
     })
 }
 
-/// [`solver`] with IPOPT's bound relaxation off and its accepted constraint violation
+/// [`options`] with IPOPT's bound relaxation off and its accepted constraint violation
 /// tightened from 1e-4 to 1e-9: for solves whose plans the independent verifier must accept
 /// to 1e-6 (the planner's segments and the whole-path baseline), which the default relaxation
 /// (1e-8 relative on the cone coefficients' bounds) misses on the 10 kg box's ~100 N forces.
+/// Without [`solver`]'s objective scaling: the segments' costs, with forces ten times those
+/// of the benchmark, are far from order 1 already, and scaling them by 10 made the planner of
+/// Table II replan more (group v: 558 -> 603 graph nodes, HOLM time 0.32 -> 0.40 s) and one
+/// planner test's segment end infeasible.
 pub fn strict_solver(hessian: HessianMode) -> IpoptSolver {
-    let mut solver = solver(hessian);
-    let options = solver
-        .options()
-        .clone()
-        .number("constr_viol_tol", 1e-9)
-        .number("bound_relax_factor", 0.0);
-    *solver.options_mut() = options;
-    solver
+    IpoptSolver::new(
+        options(hessian)
+            .number("constr_viol_tol", 1e-9)
+            .number("bound_relax_factor", 0.0),
+    )
 }
 
 /// What IPOPT's second-order derivative checker reported on a problem.
