@@ -197,6 +197,12 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// 36 / 37 / 31 / 32 / 26 / 41 -> 26 / 34 / 25 / 26 / 18 / 33 per type, all converged and
 /// verified. The limited-memory solves keep IPOPT's values: with these their successes went
 /// up on two types and down on one (Cnt&Sw2Cnt 5 to 3 of 15).
+///
+/// Measured on top of these and kept out: IPOPT's inertia-free curvature test
+/// (`neg_curv_test_tol` 1e-11). It takes 20-50% of the factorizations away, as IPOPT no
+/// longer refactorizes for every wrong inertia, but adds solves, and on the two types that
+/// end in a landing it adds iterations (Sw2Cnt 21 -> 24): instructions per solve (callgrind,
+/// the 15 Table I tasks) -21 / -9 / +18 / -8 / +4 / -7% per type, wall times as mixed.
 fn options(hessian: HessianMode) -> IpoptOptions {
     let options = IpoptOptions::default()
         .hessian(hessian)

@@ -237,17 +237,25 @@ fn holm(json: bool, verbose: bool, exact_only: bool) -> Result<(), Box<dyn std::
         "lbfgs ok"
     );
     for r in &rows {
+        // The limited-memory columns are NaN when `--exact-only` skipped those runs.
+        let lbfgs = if r.lbfgs_ms.is_nan() {
+            format!("{:>9} {:>6} {:>8}", "-", "-", "-")
+        } else {
+            format!(
+                "{:>9.2} {:>6.0} {:>7.0}%",
+                r.lbfgs_ms,
+                r.lbfgs_iters,
+                100.0 * r.lbfgs_success_rate
+            )
+        };
         println!(
-            "{:<11} {:>5} {:>5} {:>7.0}% {:>9.2} {:>6.0} {:>9.2} {:>6.0} {:>7.0}%",
+            "{:<11} {:>5} {:>5} {:>7.0}% {:>9.2} {:>6.0} {lbfgs}",
             r.primitive,
             r.variables,
             r.runs,
             100.0 * r.success_rate,
             r.exact_ms,
             r.exact_iters,
-            r.lbfgs_ms,
-            r.lbfgs_iters,
-            100.0 * r.lbfgs_success_rate
         );
     }
     Ok(())
