@@ -97,12 +97,19 @@ pub(crate) const NO_PARTNER: usize = usize::MAX;
 /// its first factorization, 720 k at some later ones).
 pub const DYNAMIC_PIVOT_THRESHOLD: f64 = 1e-4;
 
-/// The threshold a recorded pivot must still pass for a replay to keep it: IPOPT's default
-/// `ma27_pivtol` = `ma57_pivtol`. IPOPT's iterative refinement of every search direction takes
-/// care of the larger growth it admits (and perturbs the system when refinement fails). Keeping
-/// a pivot only while Bunch-Kaufman at the dynamic threshold chose it again made 98 of 100
-/// refactorizations of a Cnt2Cnt solve fall back to the dynamic choice.
-pub const REPLAY_PIVOT_THRESHOLD: f64 = 1e-8;
+/// The threshold a recorded pivot must still pass for a replay to keep it, a thousandth of
+/// IPOPT's default `ma27_pivtol` = `ma57_pivtol` (1e-8). IPOPT measures the residual of every
+/// search direction and refines it while the residual is above `residual_ratio_max` (1e-10),
+/// which takes care of the larger growth this admits (and it perturbs the system when
+/// refinement fails). Keeping a pivot only while Bunch-Kaufman at the dynamic threshold chose
+/// it again made 98 of 100 refactorizations of a Cnt2Cnt solve fall back to the dynamic
+/// choice. At 1e-8 nearly every replay that still failed failed on a 1x1 pivot below the
+/// threshold, the barrier diagonal of variables near a bound late in a solve, and each
+/// dynamic elimination costs about seven replays. At 1e-11 the Table I solves keep their
+/// iterations (the same medians on two sets of tasks, 0..15 and 60..120), and per type their
+/// dynamic eliminations per solve fall from 3.1-5.1 to 1.8-3.5 (the first of each solve
+/// included) and their instructions per solve by 6-14%.
+pub const REPLAY_PIVOT_THRESHOLD: f64 = 1e-11;
 
 /// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
 /// its original row is taken as zero: the matrix is singular to working precision.
