@@ -240,8 +240,8 @@ pub fn solver(hessian: HessianMode) -> IpoptSolver {
 /// (1e-8 relative on the cone coefficients' bounds) misses on the 10 kg box's ~100 N forces.
 /// Without [`solver`]'s objective scaling: the segments' costs, with forces ten times those
 /// of the benchmark, are far from order 1 already, and scaling them by 10 made the planner of
-/// Table II replan more (group v: 558 -> 603 graph nodes, HOLM time 0.32 -> 0.40 s) and one
-/// planner test's segment end infeasible.
+/// Table II replan more (group v: 558 -> 603 graph nodes explored) and one planner test's
+/// segment end infeasible.
 pub fn strict_solver(hessian: HessianMode) -> IpoptSolver {
     IpoptSolver::new(
         options(hessian)

@@ -103,12 +103,12 @@ pub const DYNAMIC_PIVOT_THRESHOLD: f64 = 1e-4;
 /// which takes care of the larger growth this admits (and it perturbs the system when
 /// refinement fails). Keeping a pivot only while Bunch-Kaufman at the dynamic threshold chose
 /// it again made 98 of 100 refactorizations of a Cnt2Cnt solve fall back to the dynamic
-/// choice. At 1e-8 nearly every replay that still failed failed on a 1x1 pivot below the
-/// threshold, the barrier diagonal of variables near a bound late in a solve, and each
-/// dynamic elimination costs about seven replays. At 1e-11 the Table I solves keep their
-/// iterations (the same medians on two sets of tasks, 0..15 and 60..120), and per type their
-/// dynamic eliminations per solve fall from 3.1-5.1 to 1.8-3.5 (the first of each solve
-/// included) and their instructions per solve by 6-14%.
+/// choice. At 1e-8 nearly every replay that still failed (178 of 179 on the Cnt2Cnt tasks)
+/// failed on a 1x1 pivot below the threshold, the barrier diagonal of variables near a bound
+/// late in a solve, and each dynamic elimination costs about seven replays. At 1e-11 the
+/// Table I solves keep their iterations (the same medians on two sets of tasks, 0..15 and
+/// 60..120), and per type their dynamic eliminations per solve fall from 3.1-5.1 to 1.8-3.5
+/// (the first of each solve included) and their instructions per solve by 6-14%.
 pub const REPLAY_PIVOT_THRESHOLD: f64 = 1e-11;
 
 /// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
