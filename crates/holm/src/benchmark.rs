@@ -170,15 +170,16 @@ pub fn median(values: &mut [f64]) -> f64 {
     }
 }
 
-/// The IPOPT options of the benchmark: silent, 3000 iterations at most, and the initial point
-/// pushed 0.1 (instead of 0.01) into the bounds. From the zero seed the cone coefficients and
-/// the durations start on their lower bounds; the larger push gives them room for the first
-/// Newton steps (fewer iterations on every type, measured). The KKT systems go to `dcm-kkt`
-/// (the default [`dcm_nlp::LinearSolver::Automatic`]). Measured over the whole benchmark and
-/// kept out: `mu_strategy adaptive` (quality-function, probing or LOQO oracle), `mu_init`
-/// 0.01/0.05, `nlp_scaling_method none`, `bound_mult_init_method mu-based`, `alpha_for_y`
-/// full/min-dual-infeas, `max_soc 0`, bound pushes of 0.01 and `perturb_dec_fact 0.6`: none
-/// lowered the median iterations on most types, several cost success on Cnt&Cnt.
+/// The IPOPT options [`solver`] and [`strict_solver`] share: silent, 3000 iterations at most,
+/// and the initial point pushed 0.1 (instead of 0.01) into the bounds. From the zero seed the
+/// cone coefficients and the durations start on their lower bounds; the larger push gives them
+/// room for the first Newton steps (fewer iterations on every type, measured). The KKT systems
+/// go to `dcm-kkt` (the default [`dcm_nlp::LinearSolver::Automatic`]). Measured over the whole
+/// benchmark and kept out: `mu_strategy adaptive` (quality-function, probing or LOQO oracle),
+/// `mu_init` 0.01/0.05, `nlp_scaling_method none`, `bound_mult_init_method mu-based`,
+/// `alpha_for_y` full/min-dual-infeas, `max_soc 0`, bound pushes of 0.01 and
+/// `perturb_dec_fact 0.6`: none lowered the median iterations on most types, several cost
+/// success on Cnt&Cnt.
 ///
 /// With the exact Hessian, `min_refinement_steps 0`: IPOPT still measures every search
 /// direction's residual and refines while it is above `residual_ratio_max` (1e-10), but no
@@ -203,7 +204,7 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// longer refactorizes for every wrong inertia, but adds solves, and on the two types that
 /// end in a landing it adds iterations (Sw2Cnt 21 -> 24): instructions per solve (callgrind,
 /// the 15 Table I tasks) -21 / -9 / +18 / -8 / +4 / -7% per type, wall times as mixed.
-fn options(hessian: HessianMode) -> IpoptOptions {
+fn shared_options(hessian: HessianMode) -> IpoptOptions {
     let options = IpoptOptions::default()
         .hessian(hessian)
         .max_iterations(3000)
@@ -218,23 +219,23 @@ fn options(hessian: HessianMode) -> IpoptOptions {
     }
 }
 
-/// The solver of the Table I runs: [`options`], and with the exact Hessian
+/// The solver of the Table I runs: `shared_options`, and with the exact Hessian
 /// `obj_scaling_factor` 10. The weighted cost of a benchmark task (1 kg objects) is of order
 /// 1 and its gradient far below IPOPT's scaling threshold (100), so the barrier terms
 /// outweighed it in the first iterations. The factor scales only what IPOPT sees: the scaled
 /// dual infeasibility it must bring under `tol` is ten times the true one, a tighter test,
-/// not a looser one. Against [`options`] alone on three disjoint task sets (`RUNS=0..15`,
+/// not a looser one. Against `shared_options` alone on three disjoint task sets (`RUNS=0..15`,
 /// `15..60`, `60..120`), median iterations fell on 15 of the 18 type-set pairs (on
 /// `60..120`: 28 / 32 / 27 / 26 / 19 / 36 -> 25 / 29 / 22 / 22 / 18 / 32), stayed on two and
 /// rose by one on one, every run converged and verified. Factors of 3 and 100 did worse.
 pub fn solver(hessian: HessianMode) -> IpoptSolver {
     IpoptSolver::new(match hessian {
-        HessianMode::Exact => options(hessian).number("obj_scaling_factor", 10.0),
-        HessianMode::LimitedMemory => options(hessian),
+        HessianMode::Exact => shared_options(hessian).number("obj_scaling_factor", 10.0),
+        HessianMode::LimitedMemory => shared_options(hessian),
     })
 }
 
-/// [`options`] with IPOPT's bound relaxation off and its accepted constraint violation
+/// `shared_options` with IPOPT's bound relaxation off and its accepted constraint violation
 /// tightened from 1e-4 to 1e-9: for solves whose plans the independent verifier must accept
 /// to 1e-6 (the planner's segments and the whole-path baseline), which the default relaxation
 /// (1e-8 relative on the cone coefficients' bounds) misses on the 10 kg box's ~100 N forces.
@@ -244,7 +245,7 @@ pub fn solver(hessian: HessianMode) -> IpoptSolver {
 /// segment end infeasible.
 pub fn strict_solver(hessian: HessianMode) -> IpoptSolver {
     IpoptSolver::new(
-        options(hessian)
+        shared_options(hessian)
             .number("constr_viol_tol", 1e-9)
             .number("bound_relax_factor", 0.0),
     )
@@ -273,8 +274,8 @@ const CHECK_STEP: f64 = 1e-7;
 pub const DERIVATIVE_TOLERANCE: f64 = 1e-4;
 
 /// Runs IPOPT's second-order derivative checker on `nlp` at a generic point (every variable
-/// moved from its initial value by up to [`CHECK_POINT_RADIUS`], off its bounds, by
-/// [`check_point`]) with steps of [`CHECK_STEP`], without iterating, logging to `log`, and
+/// moved from its initial value by up to `CHECK_POINT_RADIUS`, off its bounds, by
+/// `check_point`) with steps of `CHECK_STEP`, without iterating, logging to `log`, and
 /// reads its verdict from the log. The initial point is restored afterwards.
 ///
 /// An entry fails when `|exact - difference| / max(|difference|, 1)` reaches
@@ -341,7 +342,7 @@ fn flagged_miss(line: &str) -> Option<f64> {
 }
 
 /// The derivative checker's point for variables `first..` with `initial` values and bounds:
-/// each moved by up to [`CHECK_POINT_RADIUS`] along a fixed pseudo-random sequence (so the
+/// each moved by up to `CHECK_POINT_RADIUS` along a fixed pseudo-random sequence (so the
 /// check is the same whichever IPOPT runs it), mirrored back inside a bound it would cross,
 /// and at the middle of an interval too narrow for that.
 ///

@@ -54,7 +54,7 @@ impl LocalFunction<7, 3> for ConeWrench {
     }
 
     /// By hand around the outline: the wrench is linear in `a1, a2` and in the rotation
-    /// `R(phi)`, so only the surface needs differentiating, in `sigma` alone ([`ConeParts`]).
+    /// `R(phi)`, so only the surface needs differentiating, in `sigma` alone (`ConeParts`).
     fn hand_jacobian(&self, z: &SVector<f64, 7>) -> Option<(SVector<f64, 3>, SMatrix<f64, 3, 7>)> {
         let parts = self.parts(z);
         let force = parts.force.map(|f| f.re);
@@ -160,7 +160,7 @@ impl ConeParts {
     }
 }
 
-/// `R'(phi) v = R(phi) (-v_z, v_x)`: the derivative of a rotated vector in the angle.
+/// `R'(phi) v = R(phi) (-v_2, v_1)`: the derivative of a rotated vector in the angle.
 pub(crate) fn rotation_rate(rotation: &UnitComplex<f64>, v: Vector2<f64>) -> Vector2<f64> {
     rotation * Vector2::new(-v.y, v.x)
 }

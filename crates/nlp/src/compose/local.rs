@@ -127,7 +127,8 @@ where
 }
 
 /// `sum_i weights[i] * H_i(z)`, the Hessian of the scalar `weights^T f(z)` by second-order
-/// duals of [`LocalFunction::eval`]: exactly the term a constraint family contributes to the Hessian of the Lagrangian.
+/// duals of [`LocalFunction::eval`]: exactly the term a constraint family contributes to the
+/// Hessian of the Lagrangian.
 pub fn local_weighted_hessian<F, const N: usize, const M: usize>(
     f: &F,
     z: &SVector<f64, N>,
