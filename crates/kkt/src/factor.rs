@@ -49,13 +49,15 @@ fn triangle_row(i: usize) -> usize {
     i * (i + 1) / 2
 }
 
-/// The largest buffers of dropped factorizations, for the next ones of the process: IPOPT
+/// The buffers of the last dropped factorizations, for the next ones of the process: IPOPT
 /// starts every solve with a new factorization, whose first elimination paid more for the
 /// first touch of fresh pages (the dense array's, and the plans' once the allocator keeps
 /// these in pages of their own) than for its arithmetic.
 static SPARES: Mutex<Vec<Spare>> = Mutex::new(Vec::new());
 
-/// Spare buffer sets kept at most (one per solve running at a time is reused).
+/// Spare buffer sets kept at most: a few cover the systems of different sizes a process
+/// alternates between (IPOPT's and its restoration phase's, several primitives'), while
+/// bounding the memory the pool holds on to.
 const MAX_SPARES: usize = 4;
 
 /// The buffers a factorization leaves to the next: its dense array, zero, and its plans,
@@ -67,9 +69,9 @@ struct Spare {
 }
 
 impl Spare {
-    /// A spare set whose dense array can hold `len` values, else a new one; its array zero
-    /// and `len` long. A new array is written once through: a first read of a fresh page maps
-    /// the shared zero page, and the first write to it faults again.
+    /// The first spare set whose dense array can hold `len` values, else a new one; its array
+    /// zero and `len` long. A new array is zeroed by writing, not by a zeroing allocation:
+    /// reading a fresh page maps the shared zero page, and the first write faults again.
     fn take(len: usize) -> Self {
         let spare = SPARES.lock().ok().and_then(|mut spares| {
             let k = spares.iter().position(|s| s.dense.capacity() >= len)?;
@@ -153,8 +155,9 @@ pub(crate) enum Step {
 
 /// A reusable numeric factorization for matrices of one [`Analysis`].
 ///
-/// Work arrays are allocated once; a dynamic factorization zeroes the entries of the dense
-/// array it touched when it is done, so the next one starts from a clean array.
+/// Work arrays are allocated once, or taken over from a dropped factorization; a dynamic
+/// factorization zeroes the entries of the dense array it touched when it is done, so the
+/// next one starts from a clean array.
 #[derive(Debug, Clone)]
 pub struct Factorization {
     n: usize,
@@ -216,12 +219,7 @@ impl Drop for Factorization {
     /// Leaves the dense array (zeroed after a failure) and the plans to the next
     /// factorization.
     fn drop(&mut self) {
-        let Ok(mut spares) = SPARES.lock() else {
-            return;
-        };
-        if spares.len() >= MAX_SPARES {
-            return;
-        }
+        // Readied before taking the lock, which other solves' factorizations wait for.
         if self.dirty {
             self.dense.fill(0.0);
         }
@@ -231,6 +229,12 @@ impl Drop for Factorization {
         );
         self.lean.clear();
         self.plan.clear();
+        let Ok(mut spares) = SPARES.lock() else {
+            return;
+        };
+        if spares.len() >= MAX_SPARES {
+            return;
+        }
         spares.push(Spare {
             dense: std::mem::take(&mut self.dense),
             plans: [

@@ -5,8 +5,8 @@
 //! the previous pivots usually stay acceptable. With the order and every column's pattern
 //! known, each column is formed in place: its entries of `A` and the updates of the earlier
 //! columns go straight to where its values wait for their step, through indexes computed once
-//! per recorded elimination, instead of Schur updates scattered over the `n x n` array of the
-//! dynamic phase.
+//! per recorded elimination, instead of Schur updates scattered over the packed lower
+//! triangle of the dynamic phase.
 //!
 //! Consecutive steps whose patterns nest form a supernode: their columns share one row list,
 //! so once the last of them is done they update each later column together, one short dot
@@ -239,8 +239,9 @@ impl Plan {
             }
         }
         let mut ends: Vec<usize> = self.steps.iter().map(|step| step.start).collect();
+        // Every entry is written below.
         self.rows.clear();
-        self.rows.extend_from_slice(rows);
+        self.rows.resize(rows.len(), 0);
         for (p, &v) in order.iter().enumerate() {
             for &s in &holders[holders_start[p]..holders_start[p + 1]] {
                 self.rows[ends[s]] = v;
@@ -318,6 +319,13 @@ impl Plan {
                 supernode.columns = self.columns.len();
                 supernode.formed = next;
             }
+            // The nesting the updates' unchecked reads rely on: every step's pivots and
+            // pattern make up the supernode's rows from its column on.
+            assert_eq!(
+                step.column + step.rank() + step.len(),
+                supernode.len,
+                "a step's pattern ends with its supernode's"
+            );
             step.formed = next;
             self.formed_start[step.pivot] = next;
             let offset = step.column + step.rank();
@@ -478,7 +486,8 @@ impl Plan {
         let columns = &self.columns[supernode.columns..supernode.columns + step.column];
         let factor = [out.first.as_ptr(), out.second.as_ptr()];
         // SAFETY: the columns before `step` hold the supernode's rows from q on (their
-        // patterns end with the supernode's), and so does the formed column at `start`.
+        // patterns end with the supernode's, asserted by `lay_out_formed`), and so does the
+        // formed column at `start` (asserted above).
         unsafe {
             subtract_columns(
                 self.formed.as_mut_ptr(),
@@ -532,8 +541,9 @@ impl Plan {
         for q in supernode.width..len {
             let count = len - q;
             // SAFETY: the rows after the supernode's columns take `len - q` targets each,
-            // `targets.len()` together; the columns hold the rows from q on; every target is
-            // a place in `formed` (`Places::fill` finds each among its column's rows).
+            // `targets.len()` together; the columns hold the rows from q on (asserted by
+            // `lay_out_formed`); every target is a place in `formed` (`Places::fill` finds each
+            // among its column's rows).
             unsafe {
                 let targets = targets.get_unchecked(at..at + count);
                 let (rows, coefficients) = bases.at(q);
@@ -962,7 +972,7 @@ unsafe fn subtract<const W: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Factorization;
+    use crate::{Factorization, REPLAY_PIVOT_THRESHOLD};
 
     /// Deterministic numbers in [-1, 1).
     fn numbers(seed: u64) -> impl FnMut() -> f64 {
@@ -999,7 +1009,8 @@ mod tests {
         amax(&r) / (amax(a) * amax(&x) + amax(&b))
     }
 
-    /// The AVX2 build of a replay computes bit for bit what the portable one does, with
+    /// The AVX2 build of a replay computes bit for bit what the portable one does (every
+    /// step's inverse pivot block and every entry of `L`), with
     /// supernodes wider than a piece of eight columns that update later rows, and 2x2
     /// pivots: ten nodes coupled to each other and to five hubs, which also couple to each
     /// other and to twenty more (the ten are eliminated first, together); half of the
@@ -1054,12 +1065,13 @@ mod tests {
             };
             let inertia = if avx2 {
                 // SAFETY: the processor has AVX2.
-                unsafe { plan.replay_avx2(&analysis, &values, 1e-8, out) }
+                unsafe { plan.replay_avx2(&analysis, &values, REPLAY_PIVOT_THRESHOLD, out) }
             } else {
-                plan.replay_along(&analysis, &values, 1e-8, out)
+                plan.replay_along(&analysis, &values, REPLAY_PIVOT_THRESHOLD, out)
             };
             let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            (inertia, rows, bits(&first), bits(&second))
+            // Debug prints every f64 exactly (the shortest text that reads back to it).
+            (inertia, format!("{steps:?}"), bits(&first), bits(&second))
         };
         let portable = replay(false);
         assert!(portable.0.is_some());
