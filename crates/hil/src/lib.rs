@@ -11,3 +11,9 @@ pub mod plot;
 pub mod replan_bench;
 pub mod smoke;
 pub mod table2;
+
+/// Every process of the system allocates through mimalloc, C and C++ libraries included
+/// (its `override` feature replaces `malloc`): IPOPT allocates and frees its vectors every
+/// iteration, and glibc's allocator took about a tenth of a HOLM solve's instructions.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
