@@ -12,9 +12,17 @@
 //!
 //! The instance lives behind `PT[0]`. Every entry point catches panics, so none unwinds into
 //! IPOPT; a panic is reported as error -5.
+//!
+//! A released instance is kept for the next analysis of the same structure (the last
+//! [`MAX_KEPT`] of them, process-wide). IPOPT creates a solver for every solve, and a built
+//! HOLM primitive solves one structure again and again: a kept instance skips the analysis, and
+//! its first factorization replays the pivots recorded in earlier solves instead of choosing
+//! them afresh (which costs about seven replays). So a solve's rounding, though not its
+//! accuracy, depends on the solves of the same structure before it in the process.
 
 use std::ffi::{c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Mutex;
 
 use crate::{Analysis, Factorization, KktError};
 
@@ -27,11 +35,22 @@ const INTERNAL: c_int = -5;
 /// `IPARM` and `DPARM` have 64 entries; `PT` has 64 handle slots.
 const PARAMETERS: usize = 64;
 
-/// One solver instance: the analysed structure and its factorization.
+/// One solver instance: the structure as IPOPT gave it (one-based compressed rows), its
+/// analysis and its factorization.
 struct Instance {
+    ia: Vec<c_int>,
+    ja: Vec<c_int>,
     analysis: Analysis,
     factorization: Factorization,
 }
+
+/// Released instances, the latest last.
+static KEPT: Mutex<Vec<Instance>> = Mutex::new(Vec::new());
+
+/// Released instances kept at most: enough for the structures a planner alternates between
+/// (the primitive types, mirrored, and IPOPT's restoration phase), each holding its
+/// factorization's dense array (`4 n (n + 1)` bytes, 0.4 MB for a 300-row system).
+pub const MAX_KEPT: usize = 16;
 
 /// Selects the Pardiso >= 4.0 calling convention in IPOPT's loader; never called.
 #[unsafe(no_mangle)]
@@ -172,21 +191,22 @@ impl Call {
             let Some((ia, ja)) = (unsafe { self.structure(n) }) else {
                 return INPUT_INCONSISTENT;
             };
-            match Analysis::from_one_based_csr(n, ia, ja) {
-                Ok(analysis) => {
-                    // SAFETY: pt[0] is null or an instance created here.
-                    unsafe {
-                        self.release();
-                        let factorization = Factorization::new(&analysis);
-                        *self.pt = Box::into_raw(Box::new(Instance {
-                            analysis,
-                            factorization,
-                        }))
-                        .cast();
-                    }
-                }
-                Err(_) => return INPUT_INCONSISTENT,
-            }
+            // SAFETY: pt[0] is null or an instance created here.
+            unsafe { self.release() };
+            let instance = match take_kept(ia, ja) {
+                Some(instance) => instance,
+                None => match Analysis::from_one_based_csr(n, ia, ja) {
+                    Ok(analysis) => Instance {
+                        ia: ia.to_vec(),
+                        ja: ja.to_vec(),
+                        factorization: Factorization::new(&analysis),
+                        analysis,
+                    },
+                    Err(_) => return INPUT_INCONSISTENT,
+                },
+            };
+            // SAFETY: the slot was cleared by the release above.
+            unsafe { *self.pt = Box::into_raw(Box::new(instance)).cast() };
         }
         // SAFETY: pt[0] is null or an instance created above, owned by this handle.
         let Some(instance) = (unsafe { self.pt.read().cast::<Instance>().as_mut() }) else {
@@ -270,18 +290,33 @@ impl Call {
         OK
     }
 
-    /// Frees the instance behind `pt[0]`, if any.
+    /// Keeps the instance behind `pt[0]`, if any, for a later analysis of its structure.
     ///
     /// # Safety
     /// `pt[0]` must be null or an instance created by [`Call::run`].
     unsafe fn release(&self) {
-        // SAFETY: by the contract; the slot is cleared so the instance is freed once.
-        unsafe {
+        // SAFETY: by the contract; the slot is cleared so the instance is released once.
+        let instance = unsafe {
             let instance = self.pt.read().cast::<Instance>();
-            if !instance.is_null() {
-                drop(Box::from_raw(instance));
-            }
             *self.pt = std::ptr::null_mut();
-        }
+            if instance.is_null() {
+                return;
+            }
+            *Box::from_raw(instance)
+        };
+        let evicted = KEPT.lock().ok().and_then(|mut kept| {
+            let evicted = (kept.len() >= MAX_KEPT).then(|| kept.remove(0));
+            kept.push(instance);
+            evicted
+        });
+        // Dropped outside the lock: its factorization takes the buffer pool's.
+        drop(evicted);
     }
+}
+
+/// The latest kept instance of this structure, taken out of the kept ones.
+fn take_kept(ia: &[c_int], ja: &[c_int]) -> Option<Instance> {
+    let mut kept = KEPT.lock().ok()?;
+    let k = kept.iter().rposition(|i| i.ia == ia && i.ja == ja)?;
+    Some(kept.remove(k))
 }
