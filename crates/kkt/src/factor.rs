@@ -963,8 +963,8 @@ impl Factorization {
                     end,
                 } => {
                     let x = rhs[node];
-                    for k in start..end {
-                        rhs[self.rows[k]] -= self.first[k] * x;
+                    for (&row, &l) in self.rows[start..end].iter().zip(&self.first[start..end]) {
+                        rhs[row] -= l * x;
                     }
                     rhs[node] = x * inverse;
                 }
@@ -976,8 +976,9 @@ impl Factorization {
                     end,
                 } => {
                     let (x, y) = (rhs[first], rhs[second]);
-                    for k in start..end {
-                        rhs[self.rows[k]] -= self.first[k] * x + self.second[k] * y;
+                    let columns = self.first[start..end].iter().zip(&self.second[start..end]);
+                    for (&row, (&l1, &l2)) in self.rows[start..end].iter().zip(columns) {
+                        rhs[row] -= l1 * x + l2 * y;
                     }
                     rhs[first] = inverse[0] * x + inverse[1] * y;
                     rhs[second] = inverse[1] * x + inverse[2] * y;
@@ -990,8 +991,8 @@ impl Factorization {
                     node, start, end, ..
                 } => {
                     let mut x = rhs[node];
-                    for k in start..end {
-                        x -= self.first[k] * rhs[self.rows[k]];
+                    for (&row, &l) in self.rows[start..end].iter().zip(&self.first[start..end]) {
+                        x -= l * rhs[row];
                     }
                     rhs[node] = x;
                 }
@@ -1003,10 +1004,11 @@ impl Factorization {
                     ..
                 } => {
                     let (mut x, mut y) = (rhs[first], rhs[second]);
-                    for k in start..end {
-                        let v = rhs[self.rows[k]];
-                        x -= self.first[k] * v;
-                        y -= self.second[k] * v;
+                    let columns = self.first[start..end].iter().zip(&self.second[start..end]);
+                    for (&row, (&l1, &l2)) in self.rows[start..end].iter().zip(columns) {
+                        let v = rhs[row];
+                        x -= l1 * v;
+                        y -= l2 * v;
                     }
                     rhs[first] = x;
                     rhs[second] = y;
