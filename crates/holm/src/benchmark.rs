@@ -204,6 +204,18 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// longer refactorizes for every wrong inertia, but adds solves, and on the two types that
 /// end in a landing it adds iterations (Sw2Cnt 21 -> 24): instructions per solve (callgrind,
 /// the 15 Table I tasks) -21 / -9 / +18 / -8 / +4 / -7% per type, wall times as mixed.
+///
+/// With the exact Hessian, also `constr_mult_init_max` 0: the constraint multipliers start
+/// at zero instead of at IPOPT's least-squares estimate, which costs a factorization of an
+/// augmented system of its own. From the zero seed that estimate did not help the first
+/// steps: on the 105 tasks of `RUNS=15..120`, instructions (callgrind) -0.4 / -5.5 / -11.8 /
+/// -5.0 / -8.6 / +3.7% per type, median iterations 25 / 29 / 22 / 24 / 18 / 33 -> 25 / 28 /
+/// 22 / 25 / 18 / 30, all converged and verified; on the table's 15 tasks -13 / -11 / -12 /
+/// +37 / -14 / -5% and 30 / 31 / 21 / 20 / 17 / 29 -> 26 / 27 / 21 / 23 / 17 / 27 (Cnt&Cnt's
+/// parallelogram tasks take longer there, not on the others). The planner's segments (`bench bilevel`) explored
+/// the same graphs and planned the same segments; the median sums of their IPOPT times,
+/// 0.007 / 0.060 / 0.123 / 0.182 / 0.280 s per group -> 0.008 / 0.066 / 0.102 / 0.150 /
+/// 0.240 s. The limited-memory solves keep the estimate, as they keep the options above.
 fn shared_options(hessian: HessianMode) -> IpoptOptions {
     let options = IpoptOptions::default()
         .hessian(hessian)
@@ -214,7 +226,8 @@ fn shared_options(hessian: HessianMode) -> IpoptOptions {
         HessianMode::Exact => options
             .integer("min_refinement_steps", 0)
             .number("barrier_tol_factor", 200.0)
-            .number("mu_linear_decrease_factor", 0.1),
+            .number("mu_linear_decrease_factor", 0.1)
+            .number("constr_mult_init_max", 0.0),
         HessianMode::LimitedMemory => options,
     }
 }
