@@ -3,8 +3,8 @@
 //! ([`segment`]), and the segments are solved in order by the inner level ([`stream`]). Each
 //! segment starts from the state the previous one actually reached, and the results come out
 //! one by one (receding horizon: execution can start with the first). IPOPT starts from a
-//! quintic interpolation of the discrete transition ([`fallback`]). [`concat`] joins the
-//! segment plans into one plan without jumps.
+//! quintic interpolation of the discrete transition ([`fallback`]). The module
+//! [`concat`](mod@concat) joins the segment plans into one plan without jumps.
 //!
 //! When the inner level finds a transition infeasible or ends a segment at another discrete
 //! contact than planned, the outer level searches again from the node reached and the new

@@ -624,8 +624,8 @@ impl SegmentStream {
     }
 
     /// Moves the object's goal position (the outer level plans orientation and contacts only;
-    /// the inner level carries the translation, see [`Self::segment_goal_position`]). It holds
-    /// for the rest of the stream, across replans.
+    /// the inner level carries the translation, each segment toward a point on the line to this
+    /// goal). It holds for the rest of the stream, across replans.
     pub fn set_goal_position(&mut self, position: [f64; 2]) -> Result<(), PlannerError> {
         if let Some(bad) = position.iter().find(|v| !v.is_finite()) {
             return Err(PlannerError::InvalidInput {

@@ -22,19 +22,19 @@ use crate::ik::{IkConfig, WholeBodyIk};
 use crate::trajectory::{PlanTargets, TrajectoryOptions, plan_to_trajectory, sample_times};
 use crate::{BUNDLED_URDF, RobotError, RobotModel};
 
-/// Radial clearance of the hand-made swings from the surface [m].
+/// Radial clearance of the hand-made swings from the surface (m).
 pub const SWING_CLEARANCE: f64 = 0.06;
 
 /// What `bench -- ik --json` prints.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct IkBenchReport {
-    /// Median time of one whole-body solve, warm started from the previous sample [ms].
+    /// Median time of one whole-body solve, warm started from the previous sample (ms).
     pub solve_ms_median: f64,
-    /// Wall time to map the 30 s plan to a 200 Hz trajectory [s].
+    /// Wall time to map the 30 s plan to a 200 Hz trajectory (s).
     pub trajectory_s: f64,
-    /// Largest palm position error over the trajectory [mm].
+    /// Largest palm position error over the trajectory (mm).
     pub max_task_error_mm: f64,
-    /// Largest palm normal error over the trajectory [deg].
+    /// Largest palm normal error over the trajectory (deg).
     pub max_normal_error_deg: f64,
     /// Samples in the trajectory.
     pub samples: usize,

@@ -24,7 +24,7 @@ pub struct ContactGeometry {
 impl ContactGeometry {
     /// World x of the object's CoM in the experiments (ROBOT-FACTS: box centre at x = 1.36 m).
     pub const DEFAULT_OBJECT_X: f64 = 1.36;
-    /// Default contact depth from the robot's end of the object [m] (ASSUMPTION: a palm's width
+    /// Default contact depth from the robot's end of the object (m) (ASSUMPTION: a palm's width
     /// and a little, so the whole palm is on the surface).
     pub const DEFAULT_DEPTH: f64 = 0.15;
 
@@ -66,7 +66,7 @@ impl ContactGeometry {
         [self.contact_x(), plane[0], plane[1]]
     }
 
-    /// Object-frame angle of the outward surface normal at polar angle `beta` [rad].
+    /// Object-frame angle of the outward surface normal at polar angle `beta` (rad).
     pub fn surface_normal_angle(&self, beta: f64) -> f64 {
         let n = self.outline().surface(beta).normal;
         n.y.atan2(n.x)

@@ -53,7 +53,7 @@ fn joint_prefix(hand: Hand) -> &'static str {
 /// (the object's outward unit normal there), world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PalmTarget {
-    /// Contact point [m].
+    /// Contact point (m).
     pub position: [f64; 3],
     /// Outward surface normal (any length > 0; normalized here).
     pub surface_normal: [f64; 3],
@@ -62,14 +62,14 @@ pub struct PalmTarget {
 /// How far one palm is from its target.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct TaskError {
-    /// Distance of the palm centre from the target point [m].
+    /// Distance of the palm centre from the target point (m).
     pub position: f64,
-    /// Angle between the palm normal and the negated surface normal [rad].
+    /// Angle between the palm normal and the negated surface normal (rad).
     pub angle: f64,
 }
 
 /// The hands' fixed posture while the IK runs (the flat grasp of Sec. VIII-C): every SDH joint
-/// whose name contains `knuckle`, `proximal` or `distal` is held at that value [rad].
+/// whose name contains `knuckle`, `proximal` or `distal` is held at that value (rad).
 ///
 /// Default: the flat grasp the simulator's scene is tested with (`dcm_sim::posture::FLAT_GRASP`,
 /// kept equal by a test in `tests/`): knuckle 0, proximal and distal joints at -90 deg, so the
@@ -92,7 +92,7 @@ impl Default for HandPosture {
     }
 }
 
-/// Distance from a `*_palm` frame to the flat grasp's contact plane along the palm normal [m]:
+/// Distance from a `*_palm` frame to the flat grasp's contact plane along the palm normal (m):
 /// SDH proximal axis 0.091 m + half the proximal link's 0.029 m section - palm surface 0.077 m
 /// (tools/gen-urdf). A palm target on a surface must stand off by this much.
 pub const FLAT_CONTACT_OFFSET: f64 = 0.091 + 0.0145 - 0.077;
@@ -126,18 +126,18 @@ pub struct IkConfig {
     pub limit_gain: f64,
     /// The same per second (tracking mode).
     pub limit_rate: f64,
-    /// Largest position error one Newton step aims to remove, per hand [m].
+    /// Largest position error one Newton step aims to remove, per hand (m).
     pub max_position_step: f64,
-    /// Largest normal error one Newton step aims to remove, per hand [rad].
+    /// Largest normal error one Newton step aims to remove, per hand (rad).
     pub max_angle_step: f64,
-    /// Converged when every hand is within these [m], [rad].
+    /// Converged when every hand is within these (m), (rad).
     pub position_tolerance: f64,
     pub angle_tolerance: f64,
     /// Newton iterations of a full solve.
     pub max_iterations: usize,
     /// Newton iterations per trajectory sample (warm started from the previous sample).
     pub track_iterations: usize,
-    /// A result further from its target than this is flagged out of reach [m], [rad].
+    /// A result further from its target than this is flagged out of reach (m), (rad).
     pub reach_position: f64,
     pub reach_angle: f64,
     /// Fraction of the URDF velocity limits the trajectory may use.
@@ -220,9 +220,9 @@ const ARM_REST: [[f64; 7]; 2] = [
     [-1.0, -0.4, 0.0, -0.45, -0.5, 1.75, 0.0],
     [-1.4, -0.3, 0.55, -0.5, -0.6, 1.75, 0.0],
 ];
-/// Base x of the rest grasp's stance [m] (where `home` puts the robot; not a posture target).
+/// Base x of the rest grasp's stance (m) (where `home` puts the robot; not a posture target).
 const BASE_X_REST: f64 = 0.3;
-/// Rest lift height of the same grasp [m] (within the DC range 0.5-1.0).
+/// Rest lift height of the same grasp (m) (within the DC range 0.5-1.0).
 const LIFT_REST: f64 = 0.7;
 
 impl WholeBodyIk {

@@ -79,9 +79,9 @@ pub enum RobotError {
 /// How a joint moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointKind {
-    /// Rotation about `axis` [rad].
+    /// Rotation about `axis` (rad).
     Revolute,
-    /// Translation along `axis` [m].
+    /// Translation along `axis` (m).
     Prismatic,
 }
 
@@ -107,18 +107,18 @@ pub struct JointInfo {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkInertia {
     pub name: String,
-    /// Mass [kg].
+    /// Mass (kg).
     pub mass: f64,
-    /// Centre of mass in the link frame [m].
+    /// Centre of mass in the link frame (m).
     pub com: [f64; 3],
-    /// Inertia about the CoM, in the link frame's axes [kg m^2].
+    /// Inertia about the CoM, in the link frame's axes (kg m^2).
     pub inertia: [[f64; 3]; 3],
 }
 
 /// A rigid pose in the world (the URDF's root) frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
-    /// Origin [m].
+    /// Origin (m).
     pub position: [f64; 3],
     /// Rotation matrix, rows by columns: column j is the frame's j-th axis in the world.
     pub rotation: [[f64; 3]; 3],
@@ -249,7 +249,7 @@ impl RobotModel {
         &self.links
     }
 
-    /// Total mass of the robot [kg].
+    /// Total mass of the robot (kg).
     pub fn total_mass(&self) -> f64 {
         self.links.iter().map(|l| l.mass).sum()
     }

@@ -18,11 +18,11 @@ use crate::ik::{Hand, PalmTarget, TaskError, WholeBodyIk};
 /// How to sample a plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrajectoryOptions {
-    /// Control rate [Hz].
+    /// Control rate (Hz).
     pub rate_hz: f64,
-    /// World x of the object's CoM [m].
+    /// World x of the object's CoM (m).
     pub object_x: f64,
-    /// Contact depth from the object's robot-side end [m].
+    /// Contact depth from the object's robot-side end (m).
     pub depth: f64,
     /// Solve the first sample to convergence without velocity limits: the robot is brought to the
     /// plan's start configuration before the plan runs.
@@ -43,7 +43,7 @@ impl Default for TrajectoryOptions {
 /// One control-rate sample.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrajectorySample {
-    /// Time from the plan's first knot [s].
+    /// Time from the plan's first knot (s).
     pub t: f64,
     /// Full configuration (one value per independent joint).
     pub q: Vec<f64>,
@@ -60,7 +60,7 @@ pub struct TrajectorySample {
 /// Joint trajectories at a fixed rate with their per-sample task errors.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct JointTrajectory {
-    /// Sample interval [s].
+    /// Sample interval (s).
     pub dt: f64,
     /// Names of the configuration entries.
     pub joint_names: Vec<String>,
@@ -68,7 +68,7 @@ pub struct JointTrajectory {
 }
 
 impl JointTrajectory {
-    /// Largest palm position error over all samples and hands [m].
+    /// Largest palm position error over all samples and hands (m).
     pub fn max_position_error(&self) -> f64 {
         self.samples
             .iter()
@@ -76,7 +76,7 @@ impl JointTrajectory {
             .fold(0.0, f64::max)
     }
 
-    /// Largest palm normal error over all samples and hands [rad].
+    /// Largest palm normal error over all samples and hands (rad).
     pub fn max_angle_error(&self) -> f64 {
         self.samples
             .iter()

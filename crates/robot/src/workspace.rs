@@ -20,17 +20,17 @@ use crate::ik::{Hand, PalmTarget, WholeBodyIk};
 /// The grid and the stance the workspace is computed for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorkspaceOptions {
-    /// World x of the contacts (the plane the hands work in) [m].
+    /// World x of the contacts, the plane the hands work in (m).
     pub contact_x: f64,
-    /// The object's centre in the task plane `[y, z]`; palms face it [m].
+    /// The object's centre in the task plane `[y, z]`; palms face it (m).
     pub centre: [f64; 2],
     /// Start of the exploration: this far from the centre along world y, +y for the left hand and
-    /// -y for the right [m].
+    /// -y for the right (m).
     pub seed_offset: f64,
-    /// Grid extent along world y and z [m].
+    /// Grid extent along world y and z (m).
     pub y_range: [f64; 2],
     pub z_range: [f64; 2],
-    /// Grid spacing [m].
+    /// Grid spacing (m).
     pub spacing: f64,
     /// Configuration whose base pose is held (also the first solve's start).
     pub stance: Option<Vec<f64>>,
@@ -50,7 +50,7 @@ impl Default for WorkspaceOptions {
     }
 }
 
-/// Reachable contact positions of one hand, as box bounds in the task plane `[min, max]` [m].
+/// Reachable contact positions of one hand, as box bounds in the task plane `[min, max]` (m).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct HandWorkspace {
     #[serde(skip)]

@@ -1,7 +1,7 @@
 //! Exhaustive single-source Dijkstra: the cost of the cheapest path from one start to every
 //! reachable state. It ignores the heuristic and the goal test on purpose, so it shares no
-//! decision with [`crate::astar`] and serves as the oracle the tests compare A* against (both the
-//! optimal cost and the true cost-to-go that bounds the heuristic).
+//! decision with [`astar`](fn@crate::astar) and serves as the oracle the tests compare A*
+//! against (both the optimal cost and the true cost-to-go that bounds the heuristic).
 
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};

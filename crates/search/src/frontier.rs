@@ -1,8 +1,8 @@
 //! The open list shared by best-first searches: a binary min-heap of `(f, g, state)` keys with
 //! lazy deletion (stale entries are skipped on pop, which is cheaper than a decrease-key).
 //!
-//! Kept apart from [`crate::astar`] so an anytime variant (ARA*: the same keys with an inflated
-//! `f = g + epsilon h`, plus an INCONS list) can reuse it unchanged.
+//! Kept apart from the [`astar`](mod@crate::astar) module so an anytime variant (ARA*: the
+//! same keys with an inflated `f = g + epsilon h`, plus an INCONS list) can reuse it unchanged.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;

@@ -1,10 +1,11 @@
 //! The outer level of the bilevel optimization (paper eqs. 7, 9a-9d, Sec. V-A): a discrete search
 //! for the *structure of the motion* of dyadic collaborative manipulation.
 //!
-//! - [`astar`]: generic A* over implicit graphs (a [`SearchProblem`] supplies successors with
-//!   transition costs, a heuristic and a goal test), deterministic, counting explored nodes.
-//! - [`dijkstra`]: an exhaustive single-source sweep, the independent oracle the tests compare
-//!   A* against.
+//! - [`astar`](mod@astar): generic A* over implicit graphs (a [`SearchProblem`] supplies
+//!   successors with transition costs, a heuristic and a goal test), deterministic, counting
+//!   explored nodes.
+//! - [`dijkstra`](mod@dijkstra): an exhaustive single-source sweep, the independent oracle the
+//!   tests compare A* against.
 //! - [`dyadic`]: the DcM state `(phi, c_left, c_right)`, the paper's feasibility rules 1)-5) and
 //!   transition rules a), b), the Cartesian movement cost, the admissible heuristic and
 //!   [`plan_path`], the entry the bilevel planner calls.

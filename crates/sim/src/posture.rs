@@ -19,11 +19,11 @@ pub const FLAT_GRASP: [(&str, f64); 8] = [
     ("sdh_finger2_distal_joint", -std::f64::consts::FRAC_PI_2),
 ];
 
-/// Distance from the `*_palm` frame to the flat grasp's contact plane along the palm normal [m]:
+/// Distance from the `*_palm` frame to the flat grasp's contact plane along the palm normal (m):
 /// proximal axis 0.091 m + half the link's 0.029 m section - palm surface 0.077 m (gen-urdf).
 pub const FLAT_CONTACT_OFFSET: f64 = 0.091 + 0.0145 - 0.077;
 
-/// Arm joints 1..7 of the home posture, left then right [rad]: the palms at (0.70, +-0.20, 1.13) m
+/// Arm joints 1..7 of the home posture, left then right (rad): the palms at (0.70, +-0.20, 1.13) m
 /// facing +x (toward the object's near end), palm x axis up, elbows down and out; found by damped
 /// least squares on the MJCF's kinematics (base at the origin, lift at 0.8 m), right arm chosen
 /// among the solutions for the elbow nearest the mirror image of the left one.
@@ -36,7 +36,7 @@ pub const HOME_ARMS: [[f64; 7]; 2] = [
     ],
 ];
 
-/// Lift position at home [m]: the default of the HRI-EU robot [ROBOT-FACTS 3].
+/// Lift position at home (m): the default of the HRI-EU robot [ROBOT-FACTS 3].
 pub const HOME_LIFT: f64 = 0.8;
 
 /// Every joint of the home posture by name: base at the origin, lift [`HOME_LIFT`], arms

@@ -8,15 +8,15 @@ use std::fmt::Write;
 /// The object's solid, with its long axis along world x.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ObjectSolid {
-    /// A box: `width` along world y, `height` along world z, `length` along world x [m].
+    /// A box: `width` along world y, `height` along world z, `length` along world x (m).
     Box {
         width: f64,
         height: f64,
         length: f64,
     },
-    /// A cylinder with its axis along world x [m].
+    /// A cylinder with its axis along world x (m).
     Cylinder { radius: f64, length: f64 },
-    /// A sphere [m].
+    /// A sphere (m).
     Sphere { radius: f64 },
     /// A prism over a closed outline of (plane x = world y, plane z = world z) points about the
     /// centre of mass, extruded `length` along world x. MuJoCo collides with its convex hull.
@@ -27,11 +27,11 @@ pub enum ObjectSolid {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectBody {
     pub solid: ObjectSolid,
-    /// [kg]
+    /// (kg)
     pub mass: f64,
     /// Coulomb friction coefficient.
     pub friction: f64,
-    /// World x of the centre of mass [m] (the plane's position along the robot-human axis).
+    /// World x of the centre of mass (m) (the plane's position along the robot-human axis).
     pub world_x: f64,
 }
 

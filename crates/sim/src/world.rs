@@ -26,13 +26,13 @@ impl std::fmt::Debug for World {
 /// One contact that touches a body, with its force expressed in the world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactReading {
-    /// Contact point in the world frame [m].
+    /// Contact point in the world frame (m).
     pub position: [f64; 3],
     /// Unit contact normal in the world frame, pointing away from the queried body.
     pub normal: [f64; 3],
-    /// Normal force magnitude [N] (non-negative: contacts only push).
+    /// Normal force magnitude (N) (non-negative: contacts only push).
     pub normal_force: f64,
-    /// Signed distance [m]; negative means penetration.
+    /// Signed distance (m); negative means penetration.
     pub distance: f64,
 }
 
@@ -43,11 +43,11 @@ pub struct Contact {
     pub body1: String,
     /// Body of the contact's second geom.
     pub body2: String,
-    /// Contact point in the world frame [m].
+    /// Contact point in the world frame (m).
     pub position: [f64; 3],
-    /// The force `body1` exerts on `body2`, in the world frame [N].
+    /// The force `body1` exerts on `body2`, in the world frame (N).
     pub force_on_body2: [f64; 3],
-    /// Normal force magnitude [N].
+    /// Normal force magnitude (N).
     pub normal_force: f64,
 }
 
@@ -84,17 +84,17 @@ impl World {
         }
     }
 
-    /// Simulated time [s].
+    /// Simulated time (s).
     pub fn time(&self) -> f64 {
         self.data.ffi().time
     }
 
-    /// The model's physics timestep [s].
+    /// The model's physics timestep (s).
     pub fn timestep(&self) -> f64 {
         self.model.opt().timestep
     }
 
-    /// Gravity vector of the model [m/s^2].
+    /// Gravity vector of the model (m/s^2).
     pub fn gravity(&self) -> [f64; 3] {
         self.model.opt().gravity
     }
@@ -109,25 +109,25 @@ impl World {
         self.model.ffi().nu as usize
     }
 
-    /// Mass of a body alone [kg] (not its subtree).
+    /// Mass of a body alone (kg) (not its subtree).
     pub fn body_mass(&self, body: &str) -> Result<f64, SimError> {
         Ok(self.model.body_mass()[self.body_id(body)?])
     }
 
-    /// World position of a body's frame [m].
+    /// World position of a body's frame (m).
     pub fn body_position(&self, body: &str) -> Result<[f64; 3], SimError> {
         let id = self.body_id(body)?;
         let x = self.data.xpos();
         Ok([x[id][0], x[id][1], x[id][2]])
     }
 
-    /// Position of a one-DoF joint (slide [m] or hinge [rad]).
+    /// Position of a one-DoF joint (slide (m) or hinge (rad)).
     pub fn joint_position(&self, joint: &str) -> Result<f64, SimError> {
         let info = self.joint_info(joint)?;
         Ok(info.view(&self.data).qpos[0])
     }
 
-    /// Velocity of a one-DoF joint (slide [m/s] or hinge [rad/s]).
+    /// Velocity of a one-DoF joint (slide (m/s) or hinge (rad/s)).
     pub fn joint_velocity(&self, joint: &str) -> Result<f64, SimError> {
         let info = self.joint_info(joint)?;
         Ok(info.view(&self.data).qvel[0])
@@ -193,7 +193,7 @@ impl World {
         Ok(())
     }
 
-    /// Applies a world-frame force [N] at the body's centre of mass and a torque [Nm] to a body,
+    /// Applies a world-frame force (N) at the body's centre of mass and a torque (Nm) to a body,
     /// held until changed (MuJoCo's `xfrc_applied`): how the human's wrench enters the sim.
     pub fn set_body_wrench(
         &mut self,
@@ -223,7 +223,7 @@ impl World {
         Ok(self.data.sensordata()[adr..adr + dim].to_vec())
     }
 
-    /// Mass of a body and all bodies below it [kg].
+    /// Mass of a body and all bodies below it (kg).
     pub fn subtree_mass(&self, body: &str) -> Result<f64, SimError> {
         Ok(self.model.body_subtreemass()[self.body_id(body)?])
     }

@@ -48,7 +48,7 @@ fn is_robot(bodies: &[String], body: &str) -> bool {
 }
 
 /// Runs `seconds` of closed-loop control toward `targets` and returns the largest displacement of
-/// any robot body from where it started [m].
+/// any robot body from where it started (m).
 fn run_and_measure_drift(
     world: &mut World,
     controller: &RobotController,
