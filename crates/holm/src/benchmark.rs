@@ -212,10 +212,11 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// -5.0 / -8.6 / +3.7% per type, median iterations 25 / 29 / 22 / 24 / 18 / 33 -> 25 / 28 /
 /// 22 / 25 / 18 / 30, all converged and verified; on the table's 15 tasks -13 / -11 / -12 /
 /// +37 / -14 / -5% and 30 / 31 / 21 / 20 / 17 / 29 -> 26 / 27 / 21 / 23 / 17 / 27 (Cnt&Cnt's
-/// parallelogram tasks take longer there, not on the others). The planner's segments (`bench bilevel`) explored
-/// the same graphs and planned the same segments; the median sums of their IPOPT times,
-/// 0.007 / 0.060 / 0.123 / 0.182 / 0.280 s per group -> 0.008 / 0.066 / 0.102 / 0.150 /
-/// 0.240 s. The limited-memory solves keep the estimate, as they keep the options above.
+/// parallelogram tasks take longer there, not on the others). The planner's segments
+/// (`bench bilevel`) explored the same graphs and planned the same segments; the median sums
+/// of their IPOPT times, 0.007 / 0.060 / 0.123 / 0.182 / 0.280 s per group -> 0.008 / 0.066 /
+/// 0.102 / 0.150 / 0.240 s. The limited-memory solves keep the estimate, as they keep the
+/// options above.
 fn shared_options(hessian: HessianMode) -> IpoptOptions {
     let options = IpoptOptions::default()
         .hessian(hessian)

@@ -44,8 +44,39 @@ struct Instance {
     factorization: Factorization,
 }
 
+impl Instance {
+    /// A new instance for the structure `ia`, `ja` (one-based compressed upper rows).
+    fn analyse(n: usize, ia: &[c_int], ja: &[c_int]) -> Result<Self, KktError> {
+        let analysis = Analysis::from_one_based_csr(n, ia, ja)?;
+        Ok(Self {
+            ia: ia.to_vec(),
+            ja: ja.to_vec(),
+            factorization: Factorization::new(&analysis),
+            analysis,
+        })
+    }
+}
+
+/// The released instances of the process.
+static KEPT: Mutex<Kept> = Mutex::new(Kept(Vec::new()));
+
 /// Released instances, the latest last.
-static KEPT: Mutex<Vec<Instance>> = Mutex::new(Vec::new());
+struct Kept(Vec<Instance>);
+
+impl Kept {
+    /// Keeps `instance`; the oldest kept one if that made more than [`MAX_KEPT`].
+    fn keep(&mut self, instance: Instance) -> Option<Instance> {
+        let evicted = (self.0.len() >= MAX_KEPT).then(|| self.0.remove(0));
+        self.0.push(instance);
+        evicted
+    }
+
+    /// The latest kept instance of this structure, taken out of the kept ones.
+    fn take(&mut self, ia: &[c_int], ja: &[c_int]) -> Option<Instance> {
+        let k = self.0.iter().rposition(|i| i.ia == ia && i.ja == ja)?;
+        Some(self.0.remove(k))
+    }
+}
 
 /// Released instances kept at most: enough for the structures a planner alternates between
 /// (the primitive types, mirrored, and IPOPT's restoration phase), each holding its
@@ -193,17 +224,9 @@ impl Call {
             };
             // SAFETY: pt[0] is null or an instance created here.
             unsafe { self.release() };
-            let instance = match take_kept(ia, ja) {
-                Some(instance) => instance,
-                None => match Analysis::from_one_based_csr(n, ia, ja) {
-                    Ok(analysis) => Instance {
-                        ia: ia.to_vec(),
-                        ja: ja.to_vec(),
-                        factorization: Factorization::new(&analysis),
-                        analysis,
-                    },
-                    Err(_) => return INPUT_INCONSISTENT,
-                },
+            let kept = KEPT.lock().ok().and_then(|mut kept| kept.take(ia, ja));
+            let Some(instance) = kept.or_else(|| Instance::analyse(n, ia, ja).ok()) else {
+                return INPUT_INCONSISTENT;
             };
             // SAFETY: the slot was cleared by the release above.
             unsafe { *self.pt = Box::into_raw(Box::new(instance)).cast() };
@@ -304,19 +327,157 @@ impl Call {
             }
             *Box::from_raw(instance)
         };
-        let evicted = KEPT.lock().ok().and_then(|mut kept| {
-            let evicted = (kept.len() >= MAX_KEPT).then(|| kept.remove(0));
-            kept.push(instance);
-            evicted
-        });
+        let evicted = KEPT.lock().ok().and_then(|mut kept| kept.keep(instance));
         // Dropped outside the lock: its factorization takes the buffer pool's.
         drop(evicted);
     }
 }
 
-/// The latest kept instance of this structure, taken out of the kept ones.
-fn take_kept(ia: &[c_int], ja: &[c_int]) -> Option<Instance> {
-    let mut kept = KEPT.lock().ok()?;
-    let k = kept.iter().rposition(|i| i.ia == ia && i.ja == ja)?;
-    Some(kept.remove(k))
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one-based upper rows of an `n x n` tridiagonal matrix whose off-diagonal entries
+    /// (i, i + 1) start at row `first`: a structure of its own for each `n` and `first`.
+    fn tridiagonal(n: usize, first: usize) -> (Vec<c_int>, Vec<c_int>) {
+        let (mut ia, mut ja) = (vec![1], Vec::new());
+        for i in 0..n {
+            ja.push(i as c_int + 1);
+            if i >= first && i + 1 < n {
+                ja.push(i as c_int + 2);
+            }
+            ia.push(ja.len() as c_int + 1);
+        }
+        (ia, ja)
+    }
+
+    /// Diagonal entry `i` of [`values`]: +-4 alternating.
+    fn diagonal(i: usize) -> f64 {
+        if i.is_multiple_of(2) { 4.0 } else { -4.0 }
+    }
+
+    /// The values of [`tridiagonal`]: the [`diagonal`], off-diagonal `off`, so the inertia
+    /// is half positive, half negative for |off| < 2.
+    fn values(n: usize, first: usize, off: f64) -> Vec<f64> {
+        let mut a = Vec::new();
+        for i in 0..n {
+            a.push(diagonal(i));
+            if i >= first && i + 1 < n {
+                a.push(off);
+            }
+        }
+        a
+    }
+
+    fn instance(n: usize, first: usize) -> Instance {
+        let (ia, ja) = tridiagonal(n, first);
+        Instance::analyse(n, &ia, &ja).unwrap()
+    }
+
+    #[test]
+    fn the_latest_kept_instance_of_a_structure_is_taken_and_only_once() {
+        let mut kept = Kept(Vec::new());
+        let (ia, ja) = tridiagonal(6, 0);
+        let older = instance(6, 0);
+        let mut latest = instance(6, 0);
+        let a = values(6, 0, 1.0);
+        for _ in 0..2 {
+            latest.factorization.factor(&latest.analysis, &a).unwrap();
+        }
+        assert_eq!(latest.factorization.replays(), 1);
+        assert!(kept.keep(older).is_none());
+        assert!(kept.keep(instance(6, 1)).is_none());
+        assert!(kept.keep(latest).is_none());
+        let taken = kept.take(&ia, &ja).unwrap();
+        assert_eq!(taken.factorization.replays(), 1, "the latest first");
+        assert_eq!(kept.take(&ia, &ja).unwrap().factorization.replays(), 0);
+        assert!(kept.take(&ia, &ja).is_none());
+        let (ia, ja) = tridiagonal(6, 1);
+        assert!(kept.take(&ia, &ja).is_some());
+        assert!(kept.0.is_empty());
+    }
+
+    #[test]
+    fn keeping_more_than_the_bound_evicts_the_oldest() {
+        let mut kept = Kept(Vec::new());
+        for first in 0..MAX_KEPT {
+            assert!(kept.keep(instance(MAX_KEPT + 1, first)).is_none());
+        }
+        let evicted = kept.keep(instance(MAX_KEPT + 1, MAX_KEPT)).unwrap();
+        assert_eq!(evicted.ia, tridiagonal(MAX_KEPT + 1, 0).0);
+        assert_eq!(kept.0.len(), MAX_KEPT);
+        let (ia, ja) = tridiagonal(MAX_KEPT + 1, 0);
+        assert!(kept.take(&ia, &ja).is_none());
+        let (ia, ja) = tridiagonal(MAX_KEPT + 1, MAX_KEPT);
+        assert!(kept.take(&ia, &ja).is_some());
+    }
+
+    /// Phases 11, 22 and 33 on a fresh handle, then the release; the instance's replays
+    /// after its factorization and the residual of the solve.
+    fn factorize_and_solve(n: usize, first: usize, off: f64) -> (usize, f64) {
+        let (ia, ja) = tridiagonal(n, first);
+        let a = values(n, first, off);
+        let mut pt = [std::ptr::null_mut(); PARAMETERS];
+        let mut iparm = [0; PARAMETERS];
+        iparm[5] = 1; // the solution overwrites the right-hand side
+        let b: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+        let mut x = b.clone();
+        let (one, mtype, n_c) = (1, -2, n as c_int);
+        let mut replays = 0;
+        for phase in [11, 22, 33, -1] {
+            let mut error = 99;
+            // SAFETY: every array has the length the phase reads.
+            unsafe {
+                pardiso(
+                    pt.as_mut_ptr(),
+                    &one,
+                    &one,
+                    &mtype,
+                    &phase,
+                    &n_c,
+                    a.as_ptr(),
+                    ia.as_ptr(),
+                    ja.as_ptr(),
+                    std::ptr::null(),
+                    &one,
+                    iparm.as_mut_ptr(),
+                    &0,
+                    x.as_mut_ptr(),
+                    std::ptr::null_mut(),
+                    &mut error,
+                    std::ptr::null_mut(),
+                );
+                assert_eq!(error, OK, "phase {phase}");
+                if phase == 22 {
+                    let instance = &*pt[0].cast::<Instance>();
+                    replays = instance.factorization.replays();
+                }
+            }
+        }
+        assert_eq!((iparm[21], iparm[22]), (n as c_int / 2, n as c_int / 2));
+        let mut residual: f64 = 0.0;
+        for i in 0..n {
+            let mut ax = diagonal(i) * x[i];
+            if i >= first && i + 1 < n {
+                ax += off * x[i + 1];
+            }
+            if i > first {
+                ax += off * x[i - 1];
+            }
+            residual = residual.max((ax - b[i]).abs());
+        }
+        (replays, residual)
+    }
+
+    #[test]
+    fn a_released_instance_serves_the_next_handle_of_its_structure() {
+        // A structure no other test uses: the kept instances are process-wide.
+        let (n, first) = (10, 3);
+        let (replays, residual) = factorize_and_solve(n, first, 1.0);
+        assert_eq!(replays, 0, "a fresh instance chooses its pivots");
+        assert!(residual < 1e-12, "residual {residual:e}");
+        let (replays, residual) = factorize_and_solve(n, first, -1.5);
+        assert_eq!(replays, 1, "the kept instance replays the recorded pivots");
+        assert!(residual < 1e-12, "residual {residual:e}");
+    }
 }
