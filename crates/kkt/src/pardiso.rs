@@ -57,6 +57,11 @@ impl Instance {
     }
 }
 
+/// Released instances kept at most: enough for the structures a planner alternates between
+/// (the primitive types, mirrored, and IPOPT's restoration phase), each holding its
+/// factorization's dense array (`4 n (n + 1)` bytes, 0.4 MB for a 300-row system).
+pub const MAX_KEPT: usize = 16;
+
 /// The released instances of the process.
 static KEPT: Mutex<Kept> = Mutex::new(Kept(Vec::new()));
 
@@ -77,11 +82,6 @@ impl Kept {
         Some(self.0.remove(k))
     }
 }
-
-/// Released instances kept at most: enough for the structures a planner alternates between
-/// (the primitive types, mirrored, and IPOPT's restoration phase), each holding its
-/// factorization's dense array (`4 n (n + 1)` bytes, 0.4 MB for a 300-row system).
-pub const MAX_KEPT: usize = 16;
 
 /// Selects the Pardiso >= 4.0 calling convention in IPOPT's loader; never called.
 #[unsafe(no_mangle)]
