@@ -217,6 +217,14 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// of their IPOPT times, 0.007 / 0.060 / 0.123 / 0.182 / 0.280 s per group -> 0.008 / 0.066 /
 /// 0.102 / 0.150 / 0.240 s. The limited-memory solves keep the estimate, as they keep the
 /// options above.
+///
+/// With the exact Hessian, also `fast_step_computation`: IPOPT takes the search direction as
+/// the factorization gives it, without computing its residual (the check that would have
+/// refined it, or raised the pivot tolerance, and that `min_refinement_steps 0` already left
+/// idle on these systems). On the 105 tasks of `RUNS=15..120`: the same median iterations
+/// per type, sums within 1% (3056 / 3225 / 3002 / 3436 / 2028 / 3575 -> 3033 / 3219 / 2994 /
+/// 3456 / 2022 / 3568), all converged and verified, median times 7-10% lower on every type.
+/// The limited-memory solves keep the check, as they keep the refinement.
 fn shared_options(hessian: HessianMode) -> IpoptOptions {
     let options = IpoptOptions::default()
         .hessian(hessian)
@@ -228,7 +236,8 @@ fn shared_options(hessian: HessianMode) -> IpoptOptions {
             .integer("min_refinement_steps", 0)
             .number("barrier_tol_factor", 200.0)
             .number("mu_linear_decrease_factor", 0.1)
-            .number("constr_mult_init_max", 0.0),
+            .number("constr_mult_init_max", 0.0)
+            .string("fast_step_computation", "yes"),
         HessianMode::LimitedMemory => options,
     }
 }

@@ -100,10 +100,13 @@ pub(crate) const NO_PARTNER: usize = usize::MAX;
 pub const DYNAMIC_PIVOT_THRESHOLD: f64 = 1e-4;
 
 /// The threshold a recorded pivot must still pass for a replay to keep it, a thousandth of
-/// IPOPT's default `ma27_pivtol` = `ma57_pivtol` (1e-8). IPOPT measures the residual of every
-/// search direction and refines it while the residual is above `residual_ratio_max` (1e-10),
-/// which takes care of the larger growth this admits (and it perturbs the system when
-/// refinement fails). Keeping a pivot only while Bunch-Kaufman at the dynamic threshold chose
+/// IPOPT's default `ma27_pivtol` = `ma57_pivtol` (1e-8). By default IPOPT measures the
+/// residual of every search direction and refines it while the residual is above
+/// `residual_ratio_max` (1e-10), which takes care of the larger growth this admits (and it
+/// perturbs the system when refinement fails). The HOLM solves turn that check off
+/// (`fast_step_computation`, see `dcm_holm::benchmark`): a less accurate direction there
+/// costs iterations, not accuracy, since IPOPT's convergence test and the plans' verifier
+/// measure the NLP itself, and their iterations stayed the same. Keeping a pivot only while Bunch-Kaufman at the dynamic threshold chose
 /// it again made 98 of 100 refactorizations of a Cnt2Cnt solve fall back to the dynamic
 /// choice. At 1e-8 nearly every replay that still failed (178 of 179 on the Cnt2Cnt tasks)
 /// failed on a 1x1 pivot below the threshold, the barrier diagonal of variables near a bound

@@ -1,14 +1,17 @@
 //! The IPOPT backend: a safe driver over ipopt-sys' C interface (`cnlp_*`).
 //!
-//! Each solve creates a fresh IPOPT application, applies the options, solves and frees it.
-//! That keeps repeated solves independent (options, sizes and patterns may change between
-//! them, and IPOPT's `ReOptimizeTNLP` would reuse the first solve's structure); the cost is
-//! IPOPT's set-up, which the HS071 benchmark in `examples/` measures.
+//! An IPOPT application outlives its solve: it waits, idle, for the next solve of a problem
+//! with the same sizes and the same options, which takes it up through IPOPT's re-solve
+//! (`ReOptimizeTNLP`). Building one registers all of IPOPT's options, about 0.2 ms, a twentieth
+//! of a HOLM primitive's solve. The re-solve rebuilds the problem's spaces, structures and
+//! starting point and re-initializes every algorithm object from the options (IPOPT's
+//! `warm_start_same_structure`, which would skip that, stays off), so a solve does not depend
+//! on the ones before it; what it saves is the application itself.
 //!
-//! Two IPOPT behaviours a caller should know: like every IPOPT front end, the application
-//! reads an `ipopt.opt` file from the working directory if one exists; and a rejected option
-//! is reported by IPOPT on stdout (before `print_level` takes effect) as well as returned here
-//! as [`NlpError::InvalidOption`].
+//! Two IPOPT behaviours a caller should know: like every IPOPT front end, an application
+//! reads an `ipopt.opt` file from the working directory if one exists (once, when it is
+//! built); and a rejected option is reported by IPOPT on stdout (before `print_level` takes
+//! effect) as well as returned here as [`NlpError::InvalidOption`].
 
 use std::ffi::CString;
 use std::sync::{Mutex, PoisonError};
@@ -26,8 +29,16 @@ use crate::status::SolveStatus;
 use crate::trampolines::{self, SolveContext};
 
 /// Serialises IPOPT calls process-wide: sequential MUMPS (IPOPT's solver for large systems) is
-/// not thread-safe, and a planner that solves from several threads must not corrupt it.
+/// not thread-safe, and a planner that solves from several threads must not corrupt it. It
+/// also guards [`IDLE`]'s hand-overs.
 static IPOPT_LOCK: Mutex<()> = Mutex::new(());
+
+/// Applications between solves (see the module documentation), the most recently used last.
+static IDLE: Mutex<Vec<Application>> = Mutex::new(Vec::new());
+
+/// Idle applications kept at most, the least recently used dropped first: one for each
+/// primitive type, solver and start of a planner, with room to spare.
+const MAX_IDLE: usize = 32;
 
 /// Bound pushes for a warm start: the previous solution already lies on its active bounds,
 /// and IPOPT's default pushes (1e-2) would move it back into the interior.
@@ -97,11 +108,17 @@ impl IpoptSolver {
             check_warm_start(start, &snapshot)?;
         }
 
-        let _serial = IPOPT_LOCK.lock().unwrap_or_else(PoisonError::into_inner);
-        let app = Application::create()?;
-        self.apply_options(&app, warm_start.is_some(), snapshot.n, snapshot.m)?;
-        // SAFETY: app.ptr is a live problem; the callback has the signature ipopt-sys expects.
-        unsafe { sys::cnlp_set_intermediate_callback(app.ptr, Some(trampolines::intermediate)) };
+        let serial = IPOPT_LOCK.lock().unwrap_or_else(PoisonError::into_inner);
+        let setup = Setup {
+            sizes: [
+                snapshot.n,
+                snapshot.m,
+                snapshot.jac_rows.len(),
+                snapshot.hess_rows.len(),
+            ],
+            options: self.settings(warm_start.is_some(), snapshot.n, snapshot.m),
+        };
+        let app = Application::take(setup)?;
 
         let mut ctx = SolveContext {
             problem,
@@ -146,7 +163,12 @@ impl IpoptSolver {
         else {
             return Err(NlpError::NoSolution { status });
         };
-        drop(app);
+        if ran_the_algorithm(status) {
+            app.put_back();
+        } else {
+            drop(app);
+        }
+        drop(serial);
 
         // IPOPT reports f and g at its last iterate, before it projects x back into the
         // original (unrelaxed) bounds (`honor_original_bounds`); re-evaluate at the returned x
@@ -169,48 +191,65 @@ impl IpoptSolver {
         })
     }
 
-    fn apply_options(
-        &self,
-        app: &Application,
-        warm: bool,
-        n: usize,
-        m: usize,
-    ) -> Result<(), NlpError> {
+    /// The options a solve gives IPOPT, in the order it sets them: this solver's, with those
+    /// of a warm start and the linear solver for `n` variables and `m` constraints.
+    fn settings(&self, warm: bool, n: usize, m: usize) -> Vec<(String, OptionValue)> {
         let o = &self.options;
         let hessian = match o.hessian {
             HessianMode::Exact => "exact",
             HessianMode::LimitedMemory => "limited-memory",
         };
-        // `sb` suppresses the licence banner, which IPOPT prints even at print_level 0.
-        app.set("sb", &OptionValue::Str("yes".into()))?;
-        app.set("print_level", &OptionValue::Int(o.print_level))?;
-        app.set("tol", &OptionValue::Num(o.tolerance))?;
-        app.set("max_iter", &OptionValue::Int(o.max_iterations))?;
-        app.set("hessian_approximation", &OptionValue::Str(hessian.into()))?;
-        // No timing of every sub-step: on small problems its clock calls cost up to a third
-        // of the solve; the wall time is measured around the solve instead.
-        app.set("timing_statistics", &OptionValue::Str("no".into()))?;
+        let text = |s: &str| OptionValue::Str(s.into());
+        let mut settings = vec![
+            // `sb` suppresses the licence banner, which IPOPT prints even at print_level 0.
+            ("sb".to_owned(), text("yes")),
+            ("print_level".to_owned(), OptionValue::Int(o.print_level)),
+            ("tol".to_owned(), OptionValue::Num(o.tolerance)),
+            ("max_iter".to_owned(), OptionValue::Int(o.max_iterations)),
+            ("hessian_approximation".to_owned(), text(hessian)),
+            // No timing of every sub-step: on small problems its clock calls cost up to a
+            // third of the solve; the wall time is measured around the solve instead.
+            ("timing_statistics".to_owned(), text("no")),
+        ];
         let (solver, library) = linear_solver::ipopt_choice(o.linear_solver, n, m);
-        app.set("linear_solver", &OptionValue::Str(solver.into()))?;
+        settings.push(("linear_solver".to_owned(), text(solver)));
         if let Some(path) = library {
-            app.set("pardisolib", &OptionValue::Str(path.display().to_string()))?;
+            settings.push(("pardisolib".to_owned(), text(&path.display().to_string())));
         }
         if warm {
-            app.set("warm_start_init_point", &OptionValue::Str("yes".into()))?;
+            settings.push(("warm_start_init_point".to_owned(), text("yes")));
             for push in [
                 "warm_start_bound_push",
                 "warm_start_slack_bound_push",
                 "warm_start_mult_bound_push",
             ] {
-                app.set(push, &OptionValue::Num(WARM_START_PUSH))?;
+                settings.push((push.to_owned(), OptionValue::Num(WARM_START_PUSH)));
             }
-            app.set("mu_init", &OptionValue::Num(WARM_START_MU))?;
+            settings.push(("mu_init".to_owned(), OptionValue::Num(WARM_START_MU)));
         }
-        for (name, value) in o.extra() {
-            app.set(name, value)?;
-        }
-        Ok(())
+        settings.extend(o.extra().iter().cloned());
+        settings
     }
+}
+
+/// True if the solve ended in one of IPOPT's algorithm outcomes, after the application had
+/// built its problem adapter and algorithm: then it can take up a re-solve.
+fn ran_the_algorithm(status: SolveStatus) -> bool {
+    use SolveStatus::*;
+    matches!(
+        status,
+        Success
+            | AcceptableLevel
+            | Infeasible
+            | SearchDirectionTooSmall
+            | DivergingIterates
+            | UserRequestedStop
+            | FeasiblePointFound
+            | MaxIterations
+            | RestorationFailed
+            | ErrorInStepComputation
+            | MaxCpuTime
+    )
 }
 
 fn check_warm_start(start: &WarmStart, snapshot: &ProblemSnapshot) -> Result<(), NlpError> {
@@ -285,13 +324,55 @@ unsafe fn copy_array(ptr: *const f64, len: usize) -> Option<Vec<f64>> {
     Some(unsafe { std::slice::from_raw_parts(ptr, len) }.to_vec())
 }
 
-/// One IPOPT application with its callbacks registered (an ipopt-sys `CNLP_Problem`).
-struct Application {
-    ptr: sys::CNLP_ProblemPtr,
+/// What an application is set up for: the sizes of the problems it solves (variables,
+/// constraints, Jacobian and Hessian entries) and the options it was given, in order.
+#[derive(Debug, PartialEq)]
+struct Setup {
+    sizes: [usize; 4],
+    options: Vec<(String, OptionValue)>,
 }
 
+/// One IPOPT application with its callbacks registered (an ipopt-sys `CNLP_Problem`), and
+/// what it is set up for.
+struct Application {
+    ptr: sys::CNLP_ProblemPtr,
+    setup: Setup,
+}
+
+// SAFETY: IPOPT's objects are tied to no thread, and an application is used by one solve at
+// a time: under `IPOPT_LOCK`, or idle in `IDLE`.
+unsafe impl Send for Application {}
+
 impl Application {
-    fn create() -> Result<Self, NlpError> {
+    /// The idle application set up for `setup`, or a new one given its options. The caller
+    /// holds `IPOPT_LOCK`.
+    fn take(setup: Setup) -> Result<Self, NlpError> {
+        let mut idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(position) = idle.iter().rposition(|app| app.setup == setup) {
+            return Ok(idle.remove(position));
+        }
+        drop(idle);
+        let app = Self::create(setup)?;
+        for (name, value) in &app.setup.options {
+            app.set(name, value)?;
+        }
+        // SAFETY: app.ptr is a live problem; the callback has the signature ipopt-sys expects.
+        unsafe { sys::cnlp_set_intermediate_callback(app.ptr, Some(trampolines::intermediate)) };
+        Ok(app)
+    }
+
+    /// Leaves the application idle for the next solve it is set up for, once its solve has
+    /// run IPOPT's algorithm (a re-solve needs the first solve's problem adapter). The caller
+    /// holds `IPOPT_LOCK`.
+    fn put_back(self) {
+        let mut idle = IDLE.lock().unwrap_or_else(PoisonError::into_inner);
+        if idle.len() == MAX_IDLE {
+            idle.remove(0);
+        }
+        idle.push(self);
+    }
+
+    fn create(setup: Setup) -> Result<Self, NlpError> {
         let mut ptr: sys::CNLP_ProblemPtr = std::ptr::null_mut();
         // SAFETY: all callbacks match ipopt-sys' signatures; ptr receives the new problem.
         let status = unsafe {
@@ -312,7 +393,7 @@ impl Application {
         if status != sys::CNLP_CreateProblemStatus_CNLP_SUCCESS || ptr.is_null() {
             return Err(NlpError::CreateFailed(status));
         }
-        Ok(Self { ptr })
+        Ok(Self { ptr, setup })
     }
 
     fn set(&self, name: &str, value: &OptionValue) -> Result<(), NlpError> {
@@ -343,5 +424,52 @@ impl Drop for Application {
     fn drop(&mut self) {
         // SAFETY: ptr came from cnlp_create_problem and is freed exactly once.
         unsafe { sys::cnlp_free_problem(self.ptr) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A setup of its own: an option value no other test gives.
+    fn setup(tol: f64) -> Setup {
+        Setup {
+            sizes: [3, 1, 3, 6],
+            options: vec![("tol".to_owned(), OptionValue::Num(tol))],
+        }
+    }
+
+    #[test]
+    fn an_idle_application_serves_only_its_own_setup() {
+        let _serial = IPOPT_LOCK.lock().unwrap_or_else(PoisonError::into_inner);
+        let app = Application::take(setup(1.25e-7)).unwrap();
+        let ptr = app.ptr;
+        app.put_back();
+        let other = Application::take(setup(1.5e-7)).unwrap();
+        assert_ne!(
+            other.ptr, ptr,
+            "another setup gets an application of its own"
+        );
+        let again = Application::take(setup(1.25e-7)).unwrap();
+        assert_eq!(
+            again.ptr, ptr,
+            "the same setup takes the idle application up"
+        );
+        let third = Application::take(setup(1.25e-7)).unwrap();
+        assert_ne!(third.ptr, ptr, "an application serves one solve at a time");
+    }
+
+    #[test]
+    fn the_least_recently_used_idle_application_goes_first() {
+        let _serial = IPOPT_LOCK.lock().unwrap_or_else(PoisonError::into_inner);
+        Application::take(setup(2.5e-7)).unwrap().put_back();
+        let newer = |k: usize| setup(3e-7 + k as f64 * 1e-9);
+        for k in 0..MAX_IDLE {
+            Application::take(newer(k)).unwrap().put_back();
+        }
+        let idle = IDLE.lock().unwrap();
+        assert_eq!(idle.len(), MAX_IDLE);
+        assert!(idle.iter().all(|app| app.setup != setup(2.5e-7)));
+        assert!((0..MAX_IDLE).all(|k| idle.iter().any(|app| app.setup == newer(k))));
     }
 }

@@ -138,6 +138,41 @@ fn repeated_solves_are_identical() {
     assert_eq!(first.objective, second.objective);
 }
 
+/// A solve of the same sizes and options takes up the last one's IPOPT application (see
+/// `dcm_nlp::ipopt`); fixing x0 (lower = upper bound, which IPOPT turns into a parameter) and
+/// freeing it again change the problem IPOPT builds between solves of one application.
+#[test]
+fn a_reused_application_follows_changed_bounds() {
+    let solver = IpoptSolver::new(IpoptOptions::default());
+    let fixed = || Hs071Variant {
+        x0_lower: Some(5.0),
+        ..Hs071Variant::default()
+    };
+    let first = solver.solve(&mut Hs071Variant::default()).unwrap();
+    let reused = solver.solve(&mut fixed()).unwrap();
+    let again = solver.solve(&mut Hs071Variant::default()).unwrap();
+    // `print_frequency_iter` 1 is IPOPT's default: options of their own, so a new application.
+    let fresh = IpoptSolver::new(IpoptOptions::default().integer("print_frequency_iter", 1))
+        .solve(&mut fixed())
+        .unwrap();
+    assert_at_hs071_optimum(&first);
+    assert!(reused.status.is_converged(), "{:?}", reused.status);
+    assert_eq!(reused.x[0], 5.0);
+    assert!(
+        reused.objective > HS071_F_STAR + 1.0,
+        "{}",
+        reused.objective
+    );
+    assert_eq!(reused.iterations, fresh.iterations);
+    for (a, b) in reused.x.iter().zip(&fresh.x) {
+        assert!((a - b).abs() < 1e-9, "{:?} vs {:?}", reused.x, fresh.x);
+    }
+    assert_eq!(again.iterations, first.iterations);
+    for (a, b) in again.x.iter().zip(&first.x) {
+        assert!((a - b).abs() < 1e-9, "{:?} vs {:?}", again.x, first.x);
+    }
+}
+
 #[test]
 fn concurrent_solves_agree() {
     let solver = IpoptSolver::new(IpoptOptions::default());
