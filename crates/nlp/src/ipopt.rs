@@ -37,8 +37,9 @@ static IPOPT_LOCK: Mutex<()> = Mutex::new(());
 static IDLE: Mutex<Vec<Application>> = Mutex::new(Vec::new());
 
 /// Idle applications kept at most, the least recently used dropped first: one for each
-/// primitive type, solver and start of a planner, with room to spare.
-const MAX_IDLE: usize = 32;
+/// primitive type and solver of a planner. Each holds its last problem's IPOPT data and
+/// linear solver, up to `dcm_kkt`'s 16 MB work array for the largest systems.
+const MAX_IDLE: usize = 16;
 
 /// Bound pushes for a warm start: the previous solution already lies on its active bounds,
 /// and IPOPT's default pushes (1e-2) would move it back into the interior.
