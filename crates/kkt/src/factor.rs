@@ -88,6 +88,15 @@ impl Spare {
     }
 }
 
+/// Earlier recordings a factorization keeps at most besides its two plans. The pivots IPOPT's
+/// systems accept change over a solve (late, small barrier parameters need 2x2 pivots early
+/// ones do not), and the solves of one structure go through similar stages: with only the
+/// cheapest and the last recording kept, a stage whose recording a later one had displaced
+/// fell back to a dynamic choice (some 30 replays' worth) again when it came back. On the
+/// Table I tasks (callgrind, per type) this took 0.6 / 0.8 / 2.0 / 0.6 / 9.0 / 0.9% off the
+/// instructions of a solve; 8 did no better.
+const MAX_OLDER: usize = 4;
+
 /// Marks a 1x1 pivot in a recorded step.
 pub(crate) const NO_PARTNER: usize = usize::MAX;
 
@@ -212,6 +221,10 @@ pub struct Factorization {
     /// the last one if it was dearer: replays try them in this order.
     lean: Plan,
     plan: Plan,
+    /// Earlier recordings `plan` and `lean` gave way to, the most recent last, at most
+    /// [`MAX_OLDER`]: replays try them, the most recent first, only once both of those
+    /// failed, before the dynamic choice.
+    older: Vec<Plan>,
     /// Factorizations that replayed a recorded elimination to the end, and those that fell
     /// back to the dynamic choice because every recorded one met a failing pivot.
     replays: usize,
@@ -290,6 +303,7 @@ impl Factorization {
             column2: Vec::with_capacity(n),
             lean,
             plan,
+            older: Vec::new(),
             replays: 0,
             fallbacks: 0,
         }
@@ -391,6 +405,26 @@ impl Factorization {
                 return Ok(inertia);
             }
         }
+        for k in (0..self.older.len()).rev() {
+            if !self.older[k].fits(analysis) {
+                continue;
+            }
+            let out = Factor {
+                steps: &mut self.steps,
+                rows: &mut self.rows,
+                first: &mut self.first,
+                second: &mut self.second,
+                patterns: &mut self.patterns,
+            };
+            if let Some(inertia) =
+                self.older[k].replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out)
+            {
+                std::mem::swap(&mut self.older[k], &mut self.plan);
+                self.replays += 1;
+                self.inertia = Some(inertia);
+                return Ok(inertia);
+            }
+        }
         if self.lean.fits(analysis) {
             self.fallbacks += 1;
         }
@@ -412,13 +446,29 @@ impl Factorization {
         let inertia = result?;
         self.zero_dense();
         self.dirty = false;
+        if self.plan.fits(analysis) {
+            self.retire_plan();
+        }
         self.plan.record(analysis, &self.steps, &self.rows);
         if !self.lean.fits(analysis) || self.plan.cost() < self.lean.cost() {
             std::mem::swap(&mut self.lean, &mut self.plan);
-            self.plan.clear();
+            if self.plan.fits(analysis) {
+                self.retire_plan();
+            }
         }
         self.inertia = Some(inertia);
         Ok(inertia)
+    }
+
+    /// Moves `plan` to the older recordings, leaving it the buffers of the oldest one past
+    /// [`MAX_OLDER`] (or none).
+    fn retire_plan(&mut self) {
+        let retired = std::mem::take(&mut self.plan);
+        self.older.push(retired);
+        if self.older.len() > MAX_OLDER {
+            self.plan = self.older.remove(0);
+            self.plan.clear();
+        }
     }
 
     /// The cheapest recorded elimination, which replays try first.

@@ -585,6 +585,42 @@ fn the_cheapest_recorded_elimination_is_tried_first() {
     assert_eq!(factor.update_work().0, cheap);
 }
 
+/// Values that alternate between two stages needing different eliminations, both dearer
+/// than the first values' (the Hessian diagonal zero on one half of the primal nodes, then
+/// on the other), fall back to the dynamic choice once per stage: the recording the other
+/// stage's displaced is replayed when its stage comes back (with only the cheapest and the
+/// last recording kept, every stage fell back again), and the first values still replay
+/// along the cheapest.
+#[test]
+fn recordings_displaced_by_newer_ones_are_replayed_when_their_values_return() {
+    let (mut rng, mut matrix, analysis, mut factor) = convex_kkt_factorized(45);
+    let (cheap, _) = factor.update_work();
+    let original = matrix.values.clone();
+    let half_zero = |half: usize| {
+        let mut values = original.clone();
+        for (k, &(i, j)) in matrix.entries.iter().enumerate() {
+            if i == j && i < CONVEX_KKT_PRIMAL && i * 2 / CONVEX_KKT_PRIMAL == half {
+                values[k] = 0.0;
+            }
+        }
+        values
+    };
+    let expected = [(0, [(0, 1), (0, 2)]), (1, [(1, 2), (2, 2)])];
+    for (round, counts) in expected {
+        for (half, (replays, fallbacks)) in counts.into_iter().enumerate() {
+            matrix.values = half_zero(half);
+            check_values(&mut factor, &analysis, &matrix, &mut rng);
+            let seen = (factor.replays(), factor.fallbacks());
+            assert_eq!(seen, (replays, fallbacks), "round {round}, half {half}");
+            assert!(factor.update_work().0 > cheap);
+        }
+    }
+    matrix.values = original;
+    check_values(&mut factor, &analysis, &matrix, &mut rng);
+    assert_eq!((factor.replays(), factor.fallbacks()), (3, 2));
+    assert_eq!(factor.update_work().0, cheap);
+}
+
 /// A new factorization takes over the buffers of dropped ones, among them one that failed
 /// midway (its dense array left dirty) and a larger one: it factorizes and solves bit for bit
 /// like the first of its structure, and a smaller system as accurately.
