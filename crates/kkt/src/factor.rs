@@ -388,7 +388,12 @@ impl Factorization {
             *self = Self::new(analysis).with_pivot_threshold(self.pivot_threshold);
         }
         self.inertia = None;
-        for plan in [&mut self.lean, &mut self.plan] {
+        let older = self.older.len();
+        let plans = [&mut self.lean, &mut self.plan]
+            .into_iter()
+            .chain(self.older.iter_mut().rev());
+        let mut served = None;
+        for (k, plan) in plans.enumerate() {
             if !plan.fits(analysis) {
                 continue;
             }
@@ -400,30 +405,18 @@ impl Factorization {
                 patterns: &mut self.patterns,
             };
             if let Some(inertia) = plan.replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out) {
-                self.replays += 1;
-                self.inertia = Some(inertia);
-                return Ok(inertia);
+                served = Some((k, inertia));
+                break;
             }
         }
-        for k in (0..self.older.len()).rev() {
-            if !self.older[k].fits(analysis) {
-                continue;
+        if let Some((k, inertia)) = served {
+            // An older recording that served takes `plan`'s place, which takes its.
+            if let Some(back) = k.checked_sub(2) {
+                std::mem::swap(&mut self.older[older - 1 - back], &mut self.plan);
             }
-            let out = Factor {
-                steps: &mut self.steps,
-                rows: &mut self.rows,
-                first: &mut self.first,
-                second: &mut self.second,
-                patterns: &mut self.patterns,
-            };
-            if let Some(inertia) =
-                self.older[k].replay(analysis, values, REPLAY_PIVOT_THRESHOLD, out)
-            {
-                std::mem::swap(&mut self.older[k], &mut self.plan);
-                self.replays += 1;
-                self.inertia = Some(inertia);
-                return Ok(inertia);
-            }
+            self.replays += 1;
+            self.inertia = Some(inertia);
+            return Ok(inertia);
         }
         if self.lean.fits(analysis) {
             self.fallbacks += 1;
