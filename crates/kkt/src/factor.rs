@@ -115,14 +115,15 @@ pub const DYNAMIC_PIVOT_THRESHOLD: f64 = 1e-4;
 /// perturbs the system when refinement fails). The HOLM solves turn that check off
 /// (`fast_step_computation`, see `dcm_holm::benchmark`): a less accurate direction there
 /// costs iterations, not accuracy, since IPOPT's convergence test and the plans' verifier
-/// measure the NLP itself, and their iterations stayed the same. Keeping a pivot only while Bunch-Kaufman at the dynamic threshold chose
-/// it again made 98 of 100 refactorizations of a Cnt2Cnt solve fall back to the dynamic
-/// choice. At 1e-8 nearly every replay that still failed (178 of 179 on the Cnt2Cnt tasks)
-/// failed on a 1x1 pivot below the threshold, the barrier diagonal of variables near a bound
-/// late in a solve, and each dynamic elimination costs about seven replays. At 1e-11 the
-/// Table I solves keep their iterations (the same medians on two sets of tasks, 0..15 and
-/// 60..120), and per type their dynamic eliminations per solve fall from 3.1-5.1 to 1.8-3.5
-/// (the first of each solve included) and their instructions per solve by 6-14%.
+/// measure the NLP itself, and their iterations stayed the same. Keeping a pivot only while
+/// Bunch-Kaufman at the dynamic threshold chose it again made 98 of 100 refactorizations of a
+/// Cnt2Cnt solve fall back to the dynamic choice. At 1e-8 nearly every replay that still
+/// failed (178 of 179 on the Cnt2Cnt tasks) failed on a 1x1 pivot below the threshold, the
+/// barrier diagonal of variables near a bound late in a solve, and each dynamic elimination
+/// costs about seven replays. At 1e-11 the Table I solves keep their iterations (the same
+/// medians on two sets of tasks, 0..15 and 60..120), and per type their dynamic eliminations
+/// per solve fall from 3.1-5.1 to 1.8-3.5 (the first of each solve included) and their
+/// instructions per solve by 6-14%.
 pub const REPLAY_PIVOT_THRESHOLD: f64 = 1e-11;
 
 /// A pivot whose magnitude and coupling are both below this fraction of the largest entry of
@@ -218,7 +219,8 @@ pub struct Factorization {
     column: Vec<f64>,
     column2: Vec<f64>,
     /// The cheapest elimination a dynamic factorization of this structure has recorded, and
-    /// the last one if it was dearer: replays try them in this order.
+    /// the last one if it was dearer (or the older one that served last): replays try them
+    /// in this order.
     lean: Plan,
     plan: Plan,
     /// Earlier recordings `plan` and `lean` gave way to, the most recent last, at most
