@@ -31,6 +31,7 @@ mod analysis;
 mod bits;
 mod buckets;
 mod factor;
+mod lanes;
 pub mod pardiso;
 mod replay;
 

@@ -19,6 +19,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::analysis::Analysis;
 use crate::factor::{Inertia, NO_PARTNER, Step, ZERO_PIVOT_RELATIVE, count_two};
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::Avx2;
+use crate::lanes::{Lanes, Portable};
 
 /// One recorded step: its pivot, its 2x2 partner ([`NO_PARTNER`] for a 1x1 pivot), the
 /// range of its pattern in [`Plan::rows`], its supernode, the position of its (first) pivot
@@ -376,10 +379,11 @@ impl Plan {
     /// threshold rule at `threshold`; `None` (with `out` partly written and the work space
     /// clean) at the first pivot that fails.
     ///
-    /// Compiled for AVX2 too where the processor has it: the default x86-64 target's
-    /// two-operand SSE2 code takes a register copy for most products, and its vectors are
-    /// half as wide. The same operations in the same order either way (AVX2 has no fused
-    /// multiply-add), so the same results bit for bit.
+    /// Compiled for AVX2 too where the processor has it, with the inner loops on four rows
+    /// in one register ([`Avx2`]): the default x86-64 target's two-operand SSE2 code takes a
+    /// register copy for most products, and its vectors are half as wide. The same
+    /// operations in the same order either way (no fused multiply-add), so the same results
+    /// bit for bit.
     pub(crate) fn replay(
         &mut self,
         analysis: &Analysis,
@@ -392,7 +396,7 @@ impl Plan {
             // SAFETY: the processor has AVX2.
             return unsafe { self.replay_avx2(analysis, values, threshold, out) };
         }
-        self.replay_along(analysis, values, threshold, out)
+        self.replay_along::<Portable>(analysis, values, threshold, out)
     }
 
     /// [`Self::replay`] compiled for AVX2.
@@ -405,12 +409,13 @@ impl Plan {
         threshold: f64,
         out: Factor<'_>,
     ) -> Option<Inertia> {
-        self.replay_along(analysis, values, threshold, out)
+        self.replay_along::<Avx2>(analysis, values, threshold, out)
     }
 
-    /// The body of [`Self::replay`], with everything it calls inlined into both versions.
+    /// The body of [`Self::replay`], with everything it calls inlined into both versions,
+    /// its inner loops on `L`'s lanes.
     #[inline(always)]
-    fn replay_along(
+    fn replay_along<L: Lanes>(
         &mut self,
         analysis: &Analysis,
         values: &[f64],
@@ -428,10 +433,12 @@ impl Plan {
             out.rows.resize(len, 0);
             out.second.resize(len, 0.0);
         }
+        // A local slice: stores through `self.formed` would reload its pointer every value.
+        let formed = self.formed.as_mut_slice();
         let mut largest = 0.0;
         for (&place, &v) in self.entry_places.iter().zip(values) {
             // SAFETY: `Places::fill` checks every place against the length of `formed`.
-            unsafe { *self.formed.get_unchecked_mut(place as usize) += v };
+            unsafe { *formed.get_unchecked_mut(place as usize) += v };
             largest = larger(largest, v.abs());
         }
         let matrix = Values {
@@ -444,24 +451,25 @@ impl Plan {
             let step = self.steps[s];
             let supernode = self.supernodes[step.supernode];
             if step.column > 0 {
-                self.update_within(supernode, step, step.formed, step.column, &out);
+                self.update_within::<L>(supernode, step, step.formed, step.column, &out);
             }
             let kept = if step.partner == NO_PARTNER {
-                self.finish_one(step, threshold, &matrix, &mut inertia, &mut out, fresh)
+                self.finish_one::<L>(step, threshold, &matrix, &mut inertia, &mut out, fresh)
             } else {
                 if step.column > 0 {
                     let partner = step.formed + 2 + step.len();
-                    self.update_within(supernode, step, partner, step.column + 1, &out);
+                    self.update_within::<L>(supernode, step, partner, step.column + 1, &out);
                 }
-                self.finish_two(step, threshold, &mut inertia, &mut out, fresh)
+                self.finish_two::<L>(step, threshold, &mut inertia, &mut out, fresh)
             };
             let Some(kept) = kept else {
-                self.formed.fill(0.0);
+                // The earlier supernodes' places are zero already.
+                self.formed[supernode.formed..].fill(0.0);
                 return None;
             };
             out.steps.push(kept);
             if step.last {
-                self.update_later(supernode, &out);
+                self.update_later::<L>(supernode, &out);
                 self.formed[supernode.formed..supernode.end].fill(0.0);
             }
         }
@@ -473,7 +481,7 @@ impl Plan {
     /// `supernode` (of `step`), the contributions of the supernode's columns before `step`:
     /// its rows are the supernode's rows from `q` on.
     #[inline(always)]
-    fn update_within(
+    fn update_within<L: Lanes>(
         &mut self,
         supernode: Supernode,
         step: PlanStep,
@@ -489,10 +497,10 @@ impl Plan {
         // patterns end with the supernode's, asserted by `lay_out_formed`), and so does the
         // formed column at `start` (asserted above).
         unsafe {
-            subtract_columns(
+            subtract_columns::<L>(
                 self.formed.as_mut_ptr(),
                 count,
-                |r| start + r,
+                Adjacent(start),
                 columns,
                 q,
                 factor,
@@ -504,18 +512,18 @@ impl Plan {
     /// its later rows, eight of its columns at a time (each eight's sum subtracted on its own,
     /// in order, as [`subtract_columns`] does).
     #[inline(always)]
-    fn update_later(&mut self, supernode: Supernode, out: &Factor<'_>) {
+    fn update_later<L: Lanes>(&mut self, supernode: Supernode, out: &Factor<'_>) {
         let columns = supernode.columns..supernode.columns + supernode.width;
         for first in columns.step_by(8) {
             match (supernode.columns + supernode.width - first).min(8) {
-                1 => self.update_later_piece::<1>(supernode, first, out),
-                2 => self.update_later_piece::<2>(supernode, first, out),
-                3 => self.update_later_piece::<3>(supernode, first, out),
-                4 => self.update_later_piece::<4>(supernode, first, out),
-                5 => self.update_later_piece::<5>(supernode, first, out),
-                6 => self.update_later_piece::<6>(supernode, first, out),
-                7 => self.update_later_piece::<7>(supernode, first, out),
-                _ => self.update_later_piece::<8>(supernode, first, out),
+                1 => self.update_later_piece::<L, 1>(supernode, first, out),
+                2 => self.update_later_piece::<L, 2>(supernode, first, out),
+                3 => self.update_later_piece::<L, 3>(supernode, first, out),
+                4 => self.update_later_piece::<L, 4>(supernode, first, out),
+                5 => self.update_later_piece::<L, 5>(supernode, first, out),
+                6 => self.update_later_piece::<L, 6>(supernode, first, out),
+                7 => self.update_later_piece::<L, 7>(supernode, first, out),
+                _ => self.update_later_piece::<L, 8>(supernode, first, out),
             }
         }
     }
@@ -523,7 +531,7 @@ impl Plan {
     /// [`Self::update_later`] for the `W` columns of `supernode` from `first` in
     /// [`Self::columns`].
     #[inline(always)]
-    fn update_later_piece<const W: usize>(
+    fn update_later_piece<L: Lanes, const W: usize>(
         &mut self,
         supernode: Supernode,
         first: usize,
@@ -547,13 +555,7 @@ impl Plan {
             unsafe {
                 let targets = targets.get_unchecked(at..at + count);
                 let (rows, coefficients) = bases.at(q);
-                subtract(
-                    formed,
-                    count,
-                    |r| *targets.get_unchecked(r) as usize,
-                    &rows,
-                    &coefficients,
-                );
+                subtract::<L, W>(formed, count, Scattered(targets), &rows, &coefficients);
             }
             at += count;
         }
@@ -564,7 +566,7 @@ impl Plan {
     /// pass over the column finds its peak too; a failing pivot's column stays in `out`,
     /// which the abandoned replay does not read.
     #[inline(always)]
-    fn finish_one(
+    fn finish_one<L: Lanes>(
         &mut self,
         step: PlanStep,
         threshold: f64,
@@ -577,7 +579,7 @@ impl Plan {
         if matrix.zero_pivot(d, step.pivot) {
             return None;
         }
-        let (kept, lambda) = self.keep_one(step, d, out, fresh);
+        let (kept, lambda) = self.keep_one::<L>(step, d, out, fresh);
         if d.abs() < threshold * lambda {
             return None;
         }
@@ -593,7 +595,7 @@ impl Plan {
     /// passes the threshold test `|D^-1| (lambda_p, lambda_r)^T <= 1 / threshold`, counted
     /// into `inertia`.
     #[inline(always)]
-    fn finish_two(
+    fn finish_two<L: Lanes>(
         &mut self,
         step: PlanStep,
         threshold: f64,
@@ -609,9 +611,8 @@ impl Plan {
             return None;
         }
         let len = step.len();
-        let peak = |column: &[f64]| column.iter().fold(0.0, |m, x| larger(m, x.abs()));
-        let lambda_p = peak(&self.formed[p + 2..p + 2 + len]);
-        let lambda_r = peak(&self.formed[r + 1..r + 1 + len]);
+        let lambda_p = peak::<L>(&self.formed[p + 2..p + 2 + len]);
+        let lambda_r = peak::<L>(&self.formed[r + 1..r + 1 + len]);
         let bound = det.abs() / threshold;
         if c.abs() * lambda_p + b.abs() * lambda_r > bound
             || b.abs() * lambda_p + a.abs() * lambda_r > bound
@@ -626,7 +627,7 @@ impl Plan {
     /// `fresh`); returns the step and the largest magnitude in its formed column (below the
     /// pivot), which stays for the updates until its supernode is done.
     #[inline(always)]
-    fn keep_one(
+    fn keep_one<L: Lanes>(
         &mut self,
         step: PlanStep,
         d: f64,
@@ -637,11 +638,8 @@ impl Plan {
         let pattern = step.start..step.end;
         let start = step.formed;
         let formed = &self.formed[start + 1..start + 1 + step.len()];
-        let mut lambda = 0.0;
-        for (&x, first) in formed.iter().zip(&mut out.first[pattern.clone()]) {
-            lambda = larger(lambda, x.abs());
-            *first = x * inverse;
-        }
+        let first = &mut out.first[pattern.clone()];
+        let lambda = scale_column::<L>(formed, first, inverse);
         if fresh {
             out.rows[pattern.clone()].copy_from_slice(&self.rows[pattern.clone()]);
             out.second[pattern].fill(0.0);
@@ -822,21 +820,21 @@ fn larger(m: f64, x: f64) -> f64 {
     if x > m { x } else { m }
 }
 
-/// `formed[target(r)] -= sum` over the rows `r` in `0..count` from row `q` on, with `sum`
-/// the products of the `columns`' entries of `L` in row `q + r` and their formed values in
-/// row `q` (the coefficients), eight columns at a time (each eight's sum subtracted on its
-/// own, in order). `factor` is [`Factor::first`] and [`Factor::second`].
+/// `target[r] -= sum` over the rows `r` in `0..count` from row `q` on, with `sum` the
+/// products of the `columns`' entries of `L` in row `q + r` and their formed values in row
+/// `q` (the coefficients), eight columns at a time (each eight's sum subtracted on its own,
+/// in order). `factor` is [`Factor::first`] and [`Factor::second`].
 ///
 /// # Safety
 ///
 /// Every column holds the rows `q..q + count` (`offset <= q`, its entries of `L` and formed
-/// values that far within their arrays), no target is among them, and every `target(r)`
-/// is an index of `formed`.
+/// values that far within their arrays), no target is among them, and every target is a
+/// place in `formed`; `L`'s operations run on this processor.
 #[inline(always)]
-unsafe fn subtract_columns(
+unsafe fn subtract_columns<L: Lanes>(
     formed: *mut f64,
     count: usize,
-    target: impl Fn(usize) -> usize + Copy,
+    target: impl Targets,
     columns: &[Column],
     q: usize,
     factor: [*const f64; 2],
@@ -845,14 +843,14 @@ unsafe fn subtract_columns(
         // SAFETY: by the caller's promise.
         unsafe {
             match columns.len() {
-                1 => subtract_piece::<1>(formed, count, target, columns, q, factor),
-                2 => subtract_piece::<2>(formed, count, target, columns, q, factor),
-                3 => subtract_piece::<3>(formed, count, target, columns, q, factor),
-                4 => subtract_piece::<4>(formed, count, target, columns, q, factor),
-                5 => subtract_piece::<5>(formed, count, target, columns, q, factor),
-                6 => subtract_piece::<6>(formed, count, target, columns, q, factor),
-                7 => subtract_piece::<7>(formed, count, target, columns, q, factor),
-                _ => subtract_piece::<8>(formed, count, target, columns, q, factor),
+                1 => subtract_piece::<L, 1>(formed, count, target, columns, q, factor),
+                2 => subtract_piece::<L, 2>(formed, count, target, columns, q, factor),
+                3 => subtract_piece::<L, 3>(formed, count, target, columns, q, factor),
+                4 => subtract_piece::<L, 4>(formed, count, target, columns, q, factor),
+                5 => subtract_piece::<L, 5>(formed, count, target, columns, q, factor),
+                6 => subtract_piece::<L, 6>(formed, count, target, columns, q, factor),
+                7 => subtract_piece::<L, 7>(formed, count, target, columns, q, factor),
+                _ => subtract_piece::<L, 8>(formed, count, target, columns, q, factor),
             }
         }
     }
@@ -864,10 +862,10 @@ unsafe fn subtract_columns(
 ///
 /// As for [`subtract_columns`].
 #[inline(always)]
-unsafe fn subtract_piece<const W: usize>(
+unsafe fn subtract_piece<L: Lanes, const W: usize>(
     formed: *mut f64,
     count: usize,
-    target: impl Fn(usize) -> usize,
+    target: impl Targets,
     columns: &[Column],
     q: usize,
     factor: [*const f64; 2],
@@ -876,7 +874,7 @@ unsafe fn subtract_piece<const W: usize>(
     // SAFETY: by the caller's promise.
     unsafe {
         let (rows, coefficients) = Bases::new(columns, factor, formed).at(q);
-        subtract(formed, count, target, &rows, &coefficients);
+        subtract::<L, W>(formed, count, target, &rows, &coefficients);
     }
 }
 
@@ -925,48 +923,151 @@ impl<const W: usize> Bases<W> {
     }
 }
 
-/// `formed[target(r)] -= rows[0][r] * coefficients[0] + rows[1][r] * coefficients[1] + ...`
-/// (summed left to right) for `r` in `0..count`, with the `W` coefficients in registers.
+/// The places a [`subtract`] takes its rows' sums from, in `formed`. It adds their
+/// negations, which is the same operation in IEEE arithmetic, and one instruction less a
+/// place: an addition can read its other operand from memory.
 ///
 /// # Safety
 ///
-/// Every row pointer reads `count` values, none a target, and every `target(r)` is an
-/// index of `formed`.
+/// The methods write `formed` at the places of the rows they are given, which the caller
+/// promises are within it.
+trait Targets: Copy {
+    /// `formed[place(r + i)] += negated[i]` for the four rows from `r` on.
+    unsafe fn add_four<L: Lanes>(self, formed: *mut f64, r: usize, negated: L::V);
+
+    /// `formed[place(r)] += negated`.
+    unsafe fn add_one(self, formed: *mut f64, r: usize, negated: f64);
+}
+
+/// Rows in adjacent places from the one given: a formed column taking the updates of its
+/// supernode's earlier columns.
+#[derive(Clone, Copy)]
+struct Adjacent(usize);
+
+impl Targets for Adjacent {
+    #[inline(always)]
+    unsafe fn add_four<L: Lanes>(self, formed: *mut f64, r: usize, negated: L::V) {
+        // SAFETY: by the caller's promise, the four places are within `formed`.
+        unsafe {
+            let place = formed.add(self.0 + r);
+            L::store(place, L::add(L::load(place), negated));
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn add_one(self, formed: *mut f64, r: usize, negated: f64) {
+        // SAFETY: by the caller's promise.
+        unsafe { *formed.add(self.0 + r) += negated };
+    }
+}
+
+/// Rows whose places are listed ([`Plan::targets`]): a completed supernode's update of a later
+/// column.
+#[derive(Clone, Copy)]
+struct Scattered<'a>(&'a [u32]);
+
+impl Targets for Scattered<'_> {
+    #[inline(always)]
+    unsafe fn add_four<L: Lanes>(self, formed: *mut f64, r: usize, negated: L::V) {
+        // SAFETY: by the caller's promise, rows r..r + 4 are listed and their places within
+        // `formed`.
+        unsafe {
+            for (i, negated) in L::lanes(negated).into_iter().enumerate() {
+                *formed.add(*self.0.get_unchecked(r + i) as usize) += negated;
+            }
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn add_one(self, formed: *mut f64, r: usize, negated: f64) {
+        // SAFETY: by the caller's promise.
+        unsafe { *formed.add(*self.0.get_unchecked(r) as usize) += negated };
+    }
+}
+
+/// `target[r] -= rows[0][r] * coefficients[0] + rows[1][r] * coefficients[1] + ...` (summed
+/// left to right) for `r` in `0..count`, four rows at a time in `L`'s lanes. The sums are
+/// formed negated, from the negated coefficients: rounding to nearest is symmetric, so each
+/// is exactly the negation of the sum.
+///
+/// # Safety
+///
+/// Every row pointer reads `count` values, none a target, every target is a place in
+/// `formed`, and `L`'s operations run on this processor.
 #[inline(always)]
-unsafe fn subtract<const W: usize>(
+unsafe fn subtract<L: Lanes, const W: usize>(
     formed: *mut f64,
     count: usize,
-    target: impl Fn(usize) -> usize,
+    target: impl Targets,
     rows: &[*const f64; W],
     coefficients: &[f64; W],
 ) {
-    // Four rows at a time: their sums, each in its own order, take one vector instruction
-    // per operation from adjacent entries.
     let groups = count / 4 * 4;
-    for r in (0..groups).step_by(4) {
-        // SAFETY: by the caller's promise, r + 3 < count.
-        unsafe {
-            let mut sum: [f64; 4] = std::array::from_fn(|i| *rows[0].add(r + i) * coefficients[0]);
+    // SAFETY: by the caller's promise: r + 3 < count in the groups, r < count after them.
+    unsafe {
+        let negated: [f64; W] = std::array::from_fn(|k| -coefficients[k]);
+        let splats: [L::V; W] = std::array::from_fn(|k| L::splat(negated[k]));
+        let mut r = 0;
+        while r < groups {
+            let mut sums = L::mul(L::load(rows[0].add(r)), splats[0]);
             for k in 1..W {
-                for (i, sum) in sum.iter_mut().enumerate() {
-                    *sum += *rows[k].add(r + i) * coefficients[k];
-                }
+                sums = L::add(sums, L::mul(L::load(rows[k].add(r)), splats[k]));
             }
-            for (i, &sum) in sum.iter().enumerate() {
-                *formed.add(target(r + i)) -= sum;
+            target.add_four::<L>(formed, r, sums);
+            r += 4;
+        }
+        for r in groups..count {
+            let mut sum = *rows[0].add(r) * negated[0];
+            for k in 1..W {
+                sum += *rows[k].add(r) * negated[k];
             }
+            target.add_one(formed, r, sum);
         }
     }
-    for r in groups..count {
-        // SAFETY: by the caller's promise.
-        unsafe {
-            let mut sum = *rows[0].add(r) * coefficients[0];
-            for k in 1..W {
-                sum += *rows[k].add(r) * coefficients[k];
-            }
-            *formed.add(target(r)) -= sum;
+}
+
+/// `first = formed * inverse`, entry by entry; returns the largest magnitude in `formed`
+/// as [`peak`] does.
+#[inline(always)]
+fn scale_column<L: Lanes>(formed: &[f64], first: &mut [f64], inverse: f64) -> f64 {
+    assert_eq!(formed.len(), first.len());
+    let groups = formed.len() / 4 * 4;
+    // SAFETY: both slices hold `groups` values and more; `L`'s operations run on this
+    // processor by the promise of `Plan::replay_along`'s callers.
+    let peaks = unsafe {
+        let (scale, mut peaks) = (L::splat(inverse), L::splat(0.0));
+        for r in (0..groups).step_by(4) {
+            let x = L::load(formed.as_ptr().add(r));
+            peaks = L::larger_abs(peaks, x);
+            L::store(first.as_mut_ptr().add(r), L::mul(x, scale));
         }
+        L::lanes(peaks)
+    };
+    let mut lambda = peaks.into_iter().fold(0.0, larger);
+    for (&x, first) in formed[groups..].iter().zip(&mut first[groups..]) {
+        lambda = larger(lambda, x.abs());
+        *first = x * inverse;
     }
+    lambda
+}
+
+/// The largest magnitude in `x` (0 for none), NaN ignored, as a fold of [`larger`] would
+/// find it: a maximum of values that are not NaN does not depend on the order they come in.
+#[inline(always)]
+fn peak<L: Lanes>(x: &[f64]) -> f64 {
+    let groups = x.len() / 4 * 4;
+    // SAFETY: `x` holds `groups` values and more; `L`'s operations run on this processor by
+    // the promise of `Plan::replay_along`'s callers.
+    let peaks = unsafe {
+        let mut peaks = L::splat(0.0);
+        for r in (0..groups).step_by(4) {
+            peaks = L::larger_abs(peaks, L::load(x.as_ptr().add(r)));
+        }
+        L::lanes(peaks)
+    };
+    (x[groups..].iter()).fold(peaks.into_iter().fold(0.0, larger), |m, v| {
+        larger(m, v.abs())
+    })
 }
 
 #[cfg(test)]
@@ -1067,7 +1168,7 @@ mod tests {
                 // SAFETY: the processor has AVX2.
                 unsafe { plan.replay_avx2(&analysis, &values, REPLAY_PIVOT_THRESHOLD, out) }
             } else {
-                plan.replay_along(&analysis, &values, REPLAY_PIVOT_THRESHOLD, out)
+                plan.replay_along::<Portable>(&analysis, &values, REPLAY_PIVOT_THRESHOLD, out)
             };
             let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             // Debug prints every f64 exactly (the shortest text that reads back to it).
