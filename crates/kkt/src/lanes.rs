@@ -30,6 +30,9 @@ pub(crate) trait Lanes {
     /// `a + b` lane by lane.
     unsafe fn add(a: Self::V, b: Self::V) -> Self::V;
 
+    /// `a - b` lane by lane.
+    unsafe fn sub(a: Self::V, b: Self::V) -> Self::V;
+
     /// `|x| > m ? |x| : m` lane by lane: `m` where `x` is NaN, as the replay's `larger`.
     unsafe fn larger_abs(m: Self::V, x: Self::V) -> Self::V;
 
@@ -68,6 +71,11 @@ impl Lanes for Portable {
     #[inline(always)]
     unsafe fn add(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
         std::array::from_fn(|i| a[i] + b[i])
+    }
+
+    #[inline(always)]
+    unsafe fn sub(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        std::array::from_fn(|i| a[i] - b[i])
     }
 
     #[inline(always)]
@@ -123,6 +131,12 @@ impl Lanes for Avx2 {
 
     #[inline]
     #[target_feature(enable = "avx2")]
+    unsafe fn sub(a: Self::V, b: Self::V) -> Self::V {
+        std::arch::x86_64::_mm256_sub_pd(a, b)
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
     unsafe fn larger_abs(m: Self::V, x: Self::V) -> Self::V {
         use std::arch::x86_64::{_mm256_andnot_pd, _mm256_max_pd, _mm256_set1_pd};
         // `max_pd(a, b)` is `a > b ? a : b`, `b` when either is NaN.
@@ -151,7 +165,10 @@ mod tests {
         unsafe {
             let (x, y) = (L::load(a.as_ptr()), L::load(b.as_ptr()));
             let mut stored = [0.0; 4];
-            L::store(stored.as_mut_ptr(), L::add(L::mul(x, y), L::splat(0.1)));
+            L::store(
+                stored.as_mut_ptr(),
+                L::sub(L::add(L::mul(x, y), L::splat(0.1)), y),
+            );
             [L::lanes(L::larger_abs(x, y)), stored]
                 .iter()
                 .flatten()

@@ -923,20 +923,18 @@ impl<const W: usize> Bases<W> {
     }
 }
 
-/// The places a [`subtract`] takes its rows' sums from, in `formed`. It adds their
-/// negations, which is the same operation in IEEE arithmetic, and one instruction less a
-/// place: an addition can read its other operand from memory.
+/// The places in `formed` a [`subtract`] takes its rows' sums from.
 ///
 /// # Safety
 ///
 /// The methods write `formed` at the places of the rows they are given, which the caller
 /// promises are within it.
 trait Targets: Copy {
-    /// `formed[place(r + i)] += negated[i]` for the four rows from `r` on.
-    unsafe fn add_four<L: Lanes>(self, formed: *mut f64, r: usize, negated: L::V);
+    /// `formed[place(r + i)] -= sums[i]` for the four rows from `r` on.
+    unsafe fn subtract_four<L: Lanes>(self, formed: *mut f64, r: usize, sums: L::V);
 
-    /// `formed[place(r)] += negated`.
-    unsafe fn add_one(self, formed: *mut f64, r: usize, negated: f64);
+    /// `formed[place(r)] -= sum`.
+    unsafe fn subtract_one(self, formed: *mut f64, r: usize, sum: f64);
 }
 
 /// Rows in adjacent places from the one given: a formed column taking the updates of its
@@ -946,18 +944,18 @@ struct Adjacent(usize);
 
 impl Targets for Adjacent {
     #[inline(always)]
-    unsafe fn add_four<L: Lanes>(self, formed: *mut f64, r: usize, negated: L::V) {
+    unsafe fn subtract_four<L: Lanes>(self, formed: *mut f64, r: usize, sums: L::V) {
         // SAFETY: by the caller's promise, the four places are within `formed`.
         unsafe {
             let place = formed.add(self.0 + r);
-            L::store(place, L::add(L::load(place), negated));
+            L::store(place, L::sub(L::load(place), sums));
         }
     }
 
     #[inline(always)]
-    unsafe fn add_one(self, formed: *mut f64, r: usize, negated: f64) {
+    unsafe fn subtract_one(self, formed: *mut f64, r: usize, sum: f64) {
         // SAFETY: by the caller's promise.
-        unsafe { *formed.add(self.0 + r) += negated };
+        unsafe { *formed.add(self.0 + r) -= sum };
     }
 }
 
@@ -968,27 +966,25 @@ struct Scattered<'a>(&'a [u32]);
 
 impl Targets for Scattered<'_> {
     #[inline(always)]
-    unsafe fn add_four<L: Lanes>(self, formed: *mut f64, r: usize, negated: L::V) {
+    unsafe fn subtract_four<L: Lanes>(self, formed: *mut f64, r: usize, sums: L::V) {
         // SAFETY: by the caller's promise, rows r..r + 4 are listed and their places within
         // `formed`.
         unsafe {
-            for (i, negated) in L::lanes(negated).into_iter().enumerate() {
-                *formed.add(*self.0.get_unchecked(r + i) as usize) += negated;
+            for (i, sum) in L::lanes(sums).into_iter().enumerate() {
+                *formed.add(*self.0.get_unchecked(r + i) as usize) -= sum;
             }
         }
     }
 
     #[inline(always)]
-    unsafe fn add_one(self, formed: *mut f64, r: usize, negated: f64) {
+    unsafe fn subtract_one(self, formed: *mut f64, r: usize, sum: f64) {
         // SAFETY: by the caller's promise.
-        unsafe { *formed.add(*self.0.get_unchecked(r) as usize) += negated };
+        unsafe { *formed.add(*self.0.get_unchecked(r) as usize) -= sum };
     }
 }
 
 /// `target[r] -= rows[0][r] * coefficients[0] + rows[1][r] * coefficients[1] + ...` (summed
-/// left to right) for `r` in `0..count`, four rows at a time in `L`'s lanes. The sums are
-/// formed negated, from the negated coefficients: rounding to nearest is symmetric, so each
-/// is exactly the negation of the sum.
+/// left to right) for `r` in `0..count`, four rows at a time in `L`'s lanes.
 ///
 /// # Safety
 ///
@@ -1005,23 +1001,22 @@ unsafe fn subtract<L: Lanes, const W: usize>(
     let groups = count / 4 * 4;
     // SAFETY: by the caller's promise: r + 3 < count in the groups, r < count after them.
     unsafe {
-        let negated: [f64; W] = std::array::from_fn(|k| -coefficients[k]);
-        let splats: [L::V; W] = std::array::from_fn(|k| L::splat(negated[k]));
+        let splats: [L::V; W] = std::array::from_fn(|k| L::splat(coefficients[k]));
         let mut r = 0;
         while r < groups {
             let mut sums = L::mul(L::load(rows[0].add(r)), splats[0]);
             for k in 1..W {
                 sums = L::add(sums, L::mul(L::load(rows[k].add(r)), splats[k]));
             }
-            target.add_four::<L>(formed, r, sums);
+            target.subtract_four::<L>(formed, r, sums);
             r += 4;
         }
         for r in groups..count {
-            let mut sum = *rows[0].add(r) * negated[0];
+            let mut sum = *rows[0].add(r) * coefficients[0];
             for k in 1..W {
-                sum += *rows[k].add(r) * negated[k];
+                sum += *rows[k].add(r) * coefficients[k];
             }
-            target.add_one(formed, r, sum);
+            target.subtract_one(formed, r, sum);
         }
     }
 }
