@@ -390,7 +390,7 @@ impl Factorization {
             *self = Self::new(analysis).with_pivot_threshold(self.pivot_threshold);
         }
         self.inertia = None;
-        let older = self.older.len();
+        let older_count = self.older.len();
         let plans = [&mut self.lean, &mut self.plan]
             .into_iter()
             .chain(self.older.iter_mut().rev());
@@ -414,7 +414,7 @@ impl Factorization {
         if let Some((k, inertia)) = served {
             // An older recording that served takes `plan`'s place, which takes its.
             if let Some(back) = k.checked_sub(2) {
-                std::mem::swap(&mut self.older[older - 1 - back], &mut self.plan);
+                std::mem::swap(&mut self.older[older_count - 1 - back], &mut self.plan);
             }
             self.replays += 1;
             self.inertia = Some(inertia);

@@ -9,9 +9,10 @@
 //! cannot work: the zero constraint block needs pivots that depend on the values). It first
 //! replays a recorded dynamic factorization's pivots and column patterns (without the
 //! elimination graph's bookkeeping): the cheapest one recorded on the structure, then the last
-//! one, as long as every pivot passes a looser threshold test; it chooses afresh only when
-//! both fail. The dynamic choice switches to a dense
-//! Bunch-Kaufman once the remaining nodes form a clique. The inertia is that of the
+//! one, then a few older ones, as long as every pivot passes a looser threshold test; it
+//! chooses afresh only when all of them fail. The inner loops of a replay work on four rows
+//! at a time, in one AVX2 register where the processor has it. The dynamic choice switches to
+//! a dense Bunch-Kaufman once the remaining nodes form a clique. The inertia is that of the
 //! block-diagonal `D` (Sylvester's law), exact whenever no pivot is zero; a zero pivot reports
 //! the matrix singular, which IPOPT answers by regularizing.
 //!
