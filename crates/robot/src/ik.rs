@@ -213,7 +213,7 @@ pub struct WholeBodyIk {
     config: IkConfig,
 }
 
-/// Rest configuration of the arms (joints 1-7, `[left, right]`) [rad]: the paper's initial box
+/// Rest configuration of the arms (joints 1-7, `[left, right]`, in rad): the paper's initial box
 /// grasp (palms on the box's side faces at x = 1.03 m, z = 1.13 m) solved with the base at
 /// x = 0.3 m, rounded. Only the null-space posture term and the start of a solve use it.
 const ARM_REST: [[f64; 7]; 2] = [
