@@ -204,6 +204,16 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// longer refactorizes for every wrong inertia, but adds solves, and on the two types that
 /// end in a landing it adds iterations (Sw2Cnt 21 -> 24): instructions per solve (callgrind,
 /// the 15 Table I tasks) -21 / -9 / +18 / -8 / +4 / -7% per type, wall times as mixed.
+/// Nor the adaptive barrier update: on `RUNS=0..60`, median iterations 26.5 / 28.5 / 21 / 24 /
+/// 17 / 30 per type became 27 / 30.5 / 23 / 26.5 / 21 / 37.5 with Mehrotra's probing oracle
+/// (two runs failed), 32 / 33 / 27 / 31 / 26 / 42 with LOQO's and 30.5 / 30 / 28 / 24.5 / 19 /
+/// 35.5 with the quality function. Nor another step for the constraint multipliers
+/// (`alpha_for_y`): `min` (the smaller of the primal step and the bound multipliers') saved
+/// iterations on some types and cost them on others from one task set to the next (table tasks
+/// 26 / 27 / 21 / 23 / 17 / 27 -> 28 / 27 / 19 / 23 / 16 / 28; `RUNS=60..120` 25 / 28 / 22.5 /
+/// 24.5 / 18 / 30 -> 24 / 26 / 21 / 26 / 17 / 30.5), and `full`, `max`, `bound-mult`,
+/// `min-dual-infeas`, `safer-min-dual-infeas` and `dual-and-full` took more on most types
+/// (`full` over four times as many on Cnt&Cnt).
 ///
 /// With the exact Hessian, also `constr_mult_init_max` 0: the constraint multipliers start
 /// at zero instead of at IPOPT's least-squares estimate, which costs a factorization of an
