@@ -213,7 +213,10 @@ pub fn median(values: &mut [f64]) -> f64 {
 /// 26 / 27 / 21 / 23 / 17 / 27 -> 28 / 27 / 19 / 23 / 16 / 28; `RUNS=60..120` 25 / 28 / 22.5 /
 /// 24.5 / 18 / 30 -> 24 / 26 / 21 / 26 / 17 / 30.5), and `full`, `max`, `bound-mult`,
 /// `min-dual-infeas`, `safer-min-dual-infeas` and `dual-and-full` took more on most types
-/// (`full` over four times as many on Cnt&Cnt).
+/// (`full` over four times as many on Cnt&Cnt). Nor other starting bound multipliers: IPOPT's
+/// `mu-based` ones saved iterations on Cnt2Sw (28.5 -> 25) and took Cnt&Cnt from 24 to 32.5; a
+/// `bound_mult_init_val` of 0.1 (instead of 1) raised the total iterations on five types, one
+/// of 10 the medians on all six.
 ///
 /// With the exact Hessian, also `constr_mult_init_max` 0: the constraint multipliers start
 /// at zero instead of at IPOPT's least-squares estimate, which costs a factorization of an
