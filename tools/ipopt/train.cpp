@@ -117,6 +117,16 @@ struct Element {
 
 enum Kind { kCollocation, kWrench, kWorkspace, kTotalTime, kGoal, kIncrement, kForce };
 
+using Pattern = std::map<std::pair<int, int>, int>;
+
+// The structure call of the Jacobian or Hessian callback: each entry's row and column.
+void write_pattern(const Pattern& entries, Index* rows, Index* cols) {
+  for (const auto& entry : entries) {
+    rows[entry.second] = entry.first.first;
+    cols[entry.second] = entry.first.second;
+  }
+}
+
 class Push : public TNLP {
  public:
   Task task{};
@@ -273,13 +283,10 @@ class Push : public TNLP {
   bool eval_jac_g(Index, const Number* x, bool, Index, Index, Index* rows, Index* cols,
                   Number* values) override {
     if (values == nullptr) {
-      for (const auto& entry : jacobian_) {
-        rows[entry.second] = entry.first.first;
-        cols[entry.second] = entry.first.second;
-      }
+      write_pattern(jacobian_, rows, cols);
       return true;
     }
-    for (size_t k = 0; k < jacobian_.size(); ++k) values[k] = 0.0;
+    std::fill(values, values + jacobian_.size(), 0.0);
     for (const Evaluated& e : at(x)) {
       const Element& el = *e.element;
       if (el.first_row < 0) continue;
@@ -293,13 +300,10 @@ class Push : public TNLP {
   bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
               Index, Index* rows, Index* cols, Number* values) override {
     if (values == nullptr) {
-      for (const auto& entry : hessian_) {
-        rows[entry.second] = entry.first.first;
-        cols[entry.second] = entry.first.second;
-      }
+      write_pattern(hessian_, rows, cols);
       return true;
     }
-    for (size_t k = 0; k < hessian_.size(); ++k) values[k] = 0.0;
+    std::fill(values, values + hessian_.size(), 0.0);
     for (const Evaluated& e : at(x)) {
       const Element& el = *e.element;
       const size_t width = el.args.size();
@@ -338,7 +342,7 @@ class Push : public TNLP {
   };
 
   std::vector<Element> elements_;
-  std::map<std::pair<int, int>, int> jacobian_, hessian_;
+  Pattern jacobian_, hessian_;
   int rows_ = 0;
   std::vector<double> cached_x_;
   std::vector<Evaluated> cached_;
