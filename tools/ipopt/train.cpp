@@ -104,18 +104,20 @@ constexpr int kQ = 0, kV = 3, kBeta = 6, kA = 7, kW = 9;
 int var(int knot, int offset) { return knot * kPerKnot + offset; }
 int duration(int phase) { return kKnots * kPerKnot + phase; }
 
-// One local function: its arguments (global variable indices), its rows and its evaluation.
+// The local functions: the constraint families, then the cost terms (as in HOLM's cost: the goal
+// distance, the path increments of pose and contact angle, the wrench changes, the forces).
+enum Kind { kCollocation, kWrench, kWorkspace, kTotalTime, kGoal, kPath, kSmoothness, kForce };
+
+// One local function: its arguments (global variable indices), its rows and what it is.
 struct Element {
   std::vector<int> args;
   int first_row;  // -1 for a cost term
   int rows;
-  int kind;
-  int component;
+  Kind kind;
+  int component;  // of the state, for the collocation
   std::vector<int> jacobian;  // entry of (row r, argument a) at r * args + a
   std::vector<int> hessian;   // entry of (argument a, argument b) at a * args + b, a >= b
 };
-
-enum Kind { kCollocation, kWrench, kWorkspace, kTotalTime, kGoal, kIncrement, kForce };
 
 using Pattern = std::map<std::pair<int, int>, int>;
 
@@ -157,10 +159,10 @@ class Push : public TNLP {
     add({var(kKnots - 1, kQ), var(kKnots - 1, kQ + 1), var(kKnots - 1, kQ + 2)}, -1, 1, kGoal,
         0);
     for (int i = 0; i + 1 < kKnots; ++i) {
-      for (int c = 0; c < 3; ++c) add({var(i, kQ + c), var(i + 1, kQ + c)}, -1, 1, kIncrement, c);
-      add({var(i, kBeta), var(i + 1, kBeta)}, -1, 1, kIncrement, 3);
+      for (int c = 0; c < 3; ++c) add({var(i, kQ + c), var(i + 1, kQ + c)}, -1, 1, kPath, 0);
+      add({var(i, kBeta), var(i + 1, kBeta)}, -1, 1, kPath, 0);
       for (int c = 0; c < 3; ++c)
-        add({var(i, kW + c), var(i + 1, kW + c)}, -1, 1, kIncrement, 4);
+        add({var(i, kW + c), var(i + 1, kW + c)}, -1, 1, kSmoothness, 0);
     }
     for (int k = 0; k < kKnots; ++k) add({var(k, kA), var(k, kA + 1)}, -1, 1, kForce, 0);
     // Sparsity: dense blocks per element, merged.
@@ -358,7 +360,7 @@ class Push : public TNLP {
     return cached_;
   }
 
-  void add(std::vector<int> args, int first_row, int rows, int kind, int component) {
+  void add(std::vector<int> args, int first_row, int rows, Kind kind, int component) {
     elements_.push_back({std::move(args), first_row, rows, kind, component, {}, {}});
   }
 
@@ -404,10 +406,10 @@ class Push : public TNLP {
         const Dual dphi = 0.3 * (z[2] - constant(t.goal[2]));
         return {100.0 * (dx * dx + dz * dz + dphi * dphi)};
       }
-      case kIncrement: {
+      case kPath:
+      case kSmoothness: {
         const Dual d = z[1] - z[0];
-        const double weight = e.component < 4 ? 10.0 : 0.1;
-        return {weight * (d * d)};
+        return {(e.kind == kPath ? 10.0 : 0.1) * (d * d)};
       }
       default:  // kForce
         return {1e-3 * (z[0] * z[0] + z[1] * z[1])};
