@@ -7,15 +7,16 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::time::Duration;
 
-use dcm_model::{ObjectDescription, PartnerModel, PolarContact, Pose, RigidObject, Shape};
+use dcm_model::{ObjectDescription, PartnerModel, Pose, RigidObject, Shape};
 use dcm_nlp::compose::Composite;
 use dcm_nlp::{HessianMode, IpoptOptions, IpoptSolver};
 use serde::Serialize;
 
 use crate::error::HolmError;
 use crate::primitive::{Hand, HandPattern, Primitive, PrimitiveKind};
+use crate::settings::{hand_starts, shared_options};
 use crate::solve::HolmPrimitive;
-use crate::task::{GoalTolerance, HandStart, Settings, Task};
+use crate::task::{GoalTolerance, Settings, Task};
 use crate::verify::{Tolerances, verify};
 
 /// Runs per primitive type (as in the paper).
@@ -91,22 +92,6 @@ impl Lcg {
     }
 }
 
-/// How each hand of `primitive` starts: contact hands at a free location, swinging hands
-/// 0.1 m outside the surface on their own side (left at beta = pi, right at beta = 0).
-pub fn hand_starts(primitive: &Primitive, object: &RigidObject) -> [HandStart; 2] {
-    let patterns = primitive.patterns();
-    Hand::BOTH.map(|hand| match patterns[hand.index()] {
-        HandPattern::Idle => HandStart::Unused,
-        HandPattern::ContactContact | HandPattern::ContactSwing => HandStart::FreeContact,
-        HandPattern::SwingContact => {
-            let beta = if hand == Hand::Left { PI } else { 0.0 };
-            HandStart::Swing {
-                contact: PolarContact::new(beta, object.outline().rho(beta) + 0.1),
-            }
-        }
-    })
-}
-
 /// Task `run` of the benchmark for `primitive`: object `run % 3`, start at rest at the origin,
 /// goal at rest at a translation of 0-1 m in a random direction and a rotation of 0-180 deg.
 pub fn task(primitive: &Primitive, run: usize) -> Result<Task, HolmError> {
@@ -170,121 +155,17 @@ pub fn median(values: &mut [f64]) -> f64 {
     }
 }
 
-/// The IPOPT options [`solver`] and [`strict_solver`] share: silent, 3000 iterations at most,
-/// and the initial point pushed 0.1 (instead of 0.01) into the bounds. From the zero seed the
-/// cone coefficients and the durations start on their lower bounds; the larger push gives them
-/// room for the first Newton steps (fewer iterations on every type, measured). The KKT systems
-/// go to `dcm-kkt` (the default [`dcm_nlp::LinearSolver::Automatic`]). Measured over the whole
-/// benchmark and kept out: `mu_strategy adaptive` (quality-function, probing or LOQO oracle),
-/// `mu_init` 0.01/0.05, `nlp_scaling_method none`, `bound_mult_init_method mu-based`,
-/// `alpha_for_y` full/min-dual-infeas, `max_soc 0`, bound pushes of 0.01 and
-/// `perturb_dec_fact 0.6`: none lowered the median iterations on most types, several cost
-/// success on Cnt&Cnt.
-///
-/// With the exact Hessian, `min_refinement_steps 0`: IPOPT still measures every search
-/// direction's residual and refines while it is above `residual_ratio_max` (1e-10), but no
-/// longer refines once unconditionally. That step cost a solve and a residual per direction
-/// and saved none: the same medians of iterations and successes, 5-9% less time on every
-/// type. The limited-memory solves keep it: without it their successes fell on four types
-/// (e.g. Cnt2Sw 11 to 6 of 15, Cnt&Sw2Cnt 4 to 2).
-///
-/// With the exact Hessian, also `barrier_tol_factor` 200 (instead of 10) and
-/// `mu_linear_decrease_factor` 0.1 (instead of 0.2): IPOPT lowers the barrier parameter once
-/// a barrier problem is solved to 200 mu instead of 10 mu, and then by ten instead of five.
-/// The Newton steps of one barrier problem had mostly polished a point that the next, smaller
-/// mu moves anyway. Chosen on a grid (`barrier_tol_factor` 100-100000, factor 0.05-0.4,
-/// `mu_init` 0.1/0.2, `mu_superlinear_decrease_power` 1.5/1.7) and checked on 45 tasks the
-/// grid did not see (`RUNS=15..60` of the `benchmark_runs` example): median iterations
-/// 36 / 37 / 31 / 32 / 26 / 41 -> 26 / 34 / 25 / 26 / 18 / 33 per type, all converged and
-/// verified. The limited-memory solves keep IPOPT's values: with these their successes went
-/// up on two types and down on one (Cnt&Sw2Cnt 5 to 3 of 15).
-///
-/// Measured on top of these and kept out: IPOPT's inertia-free curvature test
-/// (`neg_curv_test_tol` 1e-11). It takes 20-50% of the factorizations away, as IPOPT no
-/// longer refactorizes for every wrong inertia, but adds solves, and on the two types that
-/// end in a landing it adds iterations (Sw2Cnt 21 -> 24): instructions per solve (callgrind,
-/// the 15 Table I tasks) -21 / -9 / +18 / -8 / +4 / -7% per type, wall times as mixed.
-/// Nor the adaptive barrier update: on `RUNS=0..60`, median iterations 26.5 / 28.5 / 21 / 24 /
-/// 17 / 30 per type became 27 / 30.5 / 23 / 26.5 / 21 / 37.5 with Mehrotra's probing oracle
-/// (two runs failed), 32 / 33 / 27 / 31 / 26 / 42 with LOQO's and 30.5 / 30 / 28 / 24.5 / 19 /
-/// 35.5 with the quality function. Nor another step for the constraint multipliers
-/// (`alpha_for_y`): `min` (the smaller of the primal step and the bound multipliers') saved
-/// iterations on some types and cost them on others from one task set to the next (table tasks
-/// 26 / 27 / 21 / 23 / 17 / 27 -> 28 / 27 / 19 / 23 / 16 / 28; `RUNS=60..120` 25 / 28 / 22.5 /
-/// 24.5 / 18 / 30 -> 24 / 26 / 21 / 26 / 17 / 30.5), and `full`, `max`, `bound-mult`,
-/// `min-dual-infeas`, `safer-min-dual-infeas` and `dual-and-full` took more on most types
-/// (`full` over four times as many on Cnt&Cnt). Nor other starting bound multipliers: IPOPT's
-/// `mu-based` ones saved iterations on Cnt2Sw (28.5 -> 25) and took Cnt&Cnt from 24 to 32.5; a
-/// `bound_mult_init_val` of 0.1 (instead of 1) raised the total iterations on five types, one
-/// of 10 the medians on all six.
-///
-/// With the exact Hessian, also `constr_mult_init_max` 0: the constraint multipliers start
-/// at zero instead of at IPOPT's least-squares estimate, which costs a factorization of an
-/// augmented system of its own. From the zero seed that estimate did not help the first
-/// steps: on the 105 tasks of `RUNS=15..120`, instructions (callgrind) -0.4 / -5.5 / -11.8 /
-/// -5.0 / -8.6 / +3.7% per type, median iterations 25 / 29 / 22 / 24 / 18 / 33 -> 25 / 28 /
-/// 22 / 25 / 18 / 30, all converged and verified; on the table's 15 tasks -13 / -11 / -12 /
-/// +37 / -14 / -5% and 30 / 31 / 21 / 20 / 17 / 29 -> 26 / 27 / 21 / 23 / 17 / 27 (Cnt&Cnt's
-/// parallelogram tasks take longer there, not on the others). The planner's segments
-/// (`bench bilevel`) explored the same graphs and planned the same segments; the median sums
-/// of their IPOPT times, 0.007 / 0.060 / 0.123 / 0.182 / 0.280 s per group -> 0.008 / 0.066 /
-/// 0.102 / 0.150 / 0.240 s. The limited-memory solves keep the estimate, as they keep the
-/// options above.
-///
-/// With the exact Hessian, also `fast_step_computation`: IPOPT takes the search direction as
-/// the factorization gives it, without computing its residual (the check that would have
-/// refined it, or raised the pivot tolerance, and that `min_refinement_steps 0` already left
-/// idle on these systems). On the 105 tasks of `RUNS=15..120`: the same median iterations
-/// per type, sums within 1% (3056 / 3225 / 3002 / 3436 / 2028 / 3575 -> 3033 / 3219 / 2994 /
-/// 3456 / 2022 / 3568), all converged and verified, median times 7-10% lower on every type.
-/// The limited-memory solves keep the check, as they keep the refinement.
-fn shared_options(hessian: HessianMode) -> IpoptOptions {
-    let options = IpoptOptions::default()
-        .hessian(hessian)
-        .max_iterations(3000)
-        .number("bound_push", 0.1)
-        .number("bound_frac", 0.1);
-    match hessian {
-        HessianMode::Exact => options
-            .integer("min_refinement_steps", 0)
-            .number("barrier_tol_factor", 200.0)
-            .number("mu_linear_decrease_factor", 0.1)
-            .number("constr_mult_init_max", 0.0)
-            .string("fast_step_computation", "yes"),
-        HessianMode::LimitedMemory => options,
-    }
-}
-
-/// The solver of the Table I runs: `shared_options`, and with the exact Hessian
-/// `obj_scaling_factor` 10. The weighted cost of a benchmark task (1 kg objects) is of order
-/// 1 and its gradient far below IPOPT's scaling threshold (100), so the barrier terms
-/// outweighed it in the first iterations. The factor scales only what IPOPT sees: the scaled
-/// dual infeasibility it must bring under `tol` is ten times the true one, a tighter test,
-/// not a looser one. Against `shared_options` alone on three disjoint task sets (`RUNS=0..15`,
-/// `15..60`, `60..120`), median iterations fell on 15 of the 18 type-set pairs (on
-/// `60..120`: 28 / 32 / 27 / 26 / 19 / 36 -> 25 / 29 / 22 / 22 / 18 / 32), stayed on two and
-/// rose by one on one, every run converged and verified. Factors of 3 and 100 did worse.
+/// The solver of the Table I runs: [`shared_options`], and with the exact Hessian
+/// `obj_scaling_factor` 10. The weighted cost of a benchmark task (1 kg objects) is of order 1
+/// and its gradient far below IPOPT's scaling threshold (100), so the barrier terms would
+/// outweigh it in the first iterations. The factor scales only what IPOPT sees: the scaled dual
+/// infeasibility it must bring under `tol` is ten times the true one, a tighter test, not a
+/// looser one. The planner's segments use [`crate::settings::strict_solver`] instead.
 pub fn solver(hessian: HessianMode) -> IpoptSolver {
     IpoptSolver::new(match hessian {
         HessianMode::Exact => shared_options(hessian).number("obj_scaling_factor", 10.0),
         HessianMode::LimitedMemory => shared_options(hessian),
     })
-}
-
-/// `shared_options` with IPOPT's bound relaxation off and its accepted constraint violation
-/// tightened from 1e-4 to 1e-9: for solves whose plans the independent verifier must accept
-/// to 1e-6 (the planner's segments and the whole-path baseline), which the default relaxation
-/// (1e-8 relative on the cone coefficients' bounds) misses on the 10 kg box's ~100 N forces.
-/// Without [`solver`]'s objective scaling: the segments' costs, with forces ten times those
-/// of the benchmark, are far from order 1 already, and scaling them by 10 made the planner of
-/// Table II replan more (group v: 558 -> 603 graph nodes explored) and one planner test's
-/// segment end infeasible.
-pub fn strict_solver(hessian: HessianMode) -> IpoptSolver {
-    IpoptSolver::new(
-        shared_options(hessian)
-            .number("constr_viol_tol", 1e-9)
-            .number("bound_relax_factor", 0.0),
-    )
 }
 
 /// What IPOPT's second-order derivative checker reported on a problem.

@@ -15,6 +15,7 @@ pub mod dynamics;
 pub mod error;
 pub mod multiphase;
 pub mod primitive;
+pub mod settings;
 pub mod solve;
 pub mod swing;
 pub mod task;

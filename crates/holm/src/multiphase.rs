@@ -1052,7 +1052,8 @@ mod tests {
 
     use super::*;
     use crate::PrimitiveKind;
-    use crate::benchmark::{benchmark_partner, check_derivatives, objects, strict_solver};
+    use crate::benchmark::{benchmark_partner, check_derivatives, objects};
+    use crate::settings::strict_solver;
     use crate::verify::Tolerances;
 
     /// The benchmark box (0.5 m x 0.3 m, 1 kg) squeezed on its two sides below the CoM. Not at

@@ -1,7 +1,8 @@
 //! HOLM primitives end to end: IPOPT's derivative checker, nominal solves through the
 //! independent verifier, partner awareness, infeasible tasks and parameter changes.
 
-use dcm_holm::benchmark::{benchmark_partner, check_derivatives, hand_starts, objects};
+use dcm_holm::benchmark::{benchmark_partner, check_derivatives, objects};
+use dcm_holm::settings::hand_starts;
 use dcm_holm::{
     GoalTolerance, Hand, HandPattern, HolmPrimitive, Primitive, PrimitiveKind, Settings, Task,
     Tolerances, verify,

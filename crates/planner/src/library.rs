@@ -12,8 +12,8 @@ use std::f64::consts::FRAC_PI_2;
 use std::time::{Duration, Instant};
 
 use dcm_holm::HolmError;
-use dcm_holm::benchmark::hand_starts;
 use dcm_holm::primitive::{Hand, Primitive, PrimitiveKind};
+use dcm_holm::settings::hand_starts;
 use dcm_holm::solve::HolmPrimitive;
 use dcm_holm::task::{GoalTolerance, HandStart, Settings, Task};
 use dcm_model::{PartnerModel, Pose, RigidObject};

@@ -179,13 +179,11 @@ pub fn outer_params(
     params
 }
 
-/// HOLM's benchmark options with IPOPT's bound relaxation off and its accepted constraint
-/// violation tightened from 1e-4 to 1e-9: a segment is accepted only if the independent
-/// verifier finds its friction cones met to 1e-6 N, and with the 10 kg box's forces of ~100 N
-/// the default relaxation (1e-8 relative on the cone coefficients' bounds) let converged
-/// segments miss that by 1.2-1.4e-6 N (measured on the box task).
+/// The solver of every segment: the inner level's strict solver
+/// ([`dcm_holm::settings::strict_solver`]) with the exact Hessian, so that a converged segment
+/// passes the independent verifier's friction-cone check to 1e-6 N.
 pub fn segment_solver() -> IpoptSolver {
-    dcm_holm::benchmark::strict_solver(HessianMode::Exact)
+    dcm_holm::settings::strict_solver(HessianMode::Exact)
 }
 
 /// How a segment was obtained.
