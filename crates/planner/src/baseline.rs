@@ -22,7 +22,7 @@ use dcm_search::DyadicPlan;
 
 use crate::error::PlannerError;
 use crate::fallback::fallback_plan;
-use crate::segment::{HandState, Segment, nearest_branch, segments_with_runs};
+use crate::segment::{HandState, Segment, aim_at_exact_goal, nearest_branch, segments_with_runs};
 use crate::stream::{PlannerConfig, Reached};
 
 /// What the whole-path solve produced.
@@ -117,16 +117,20 @@ fn interpolated_seed(
 
 /// Optimizes the whole discrete `path` as one HOLM problem, from the state the stream starts
 /// at (the object at rest at the search's centre, both hands at the first step's contacts) to
-/// the last step's orientation within the configuration's goal band.
+/// the exact goal orientation `goal_phi` within the configuration's goal band: the segments
+/// are the stream's, the last rotation aimed at `goal_phi` as the stream aims it
+/// ([`aim_at_exact_goal`]).
 pub fn solve_whole_path(
     object: &RigidObject,
     partner: &PartnerModel,
     config: &PlannerConfig,
     path: &DyadicPlan,
+    goal_phi: f64,
 ) -> Result<BaselineOutcome, PlannerError> {
     let begun = Instant::now();
     config.settings.validate()?;
-    let segments = segments_with_runs(path, config.max_rotation_steps)?;
+    let mut segments = segments_with_runs(path, config.max_rotation_steps)?;
+    aim_at_exact_goal(&mut segments, path, 0, goal_phi);
     let first = path
         .steps
         .first()
@@ -225,7 +229,7 @@ mod tests {
         let path = stream_path(&object, &partner, &config, &task);
         let segments = segments_with_runs(&path, config.max_rotation_steps).unwrap();
         assert!(segments.len() > 2, "the 90 deg task needs regrasps");
-        let outcome = solve_whole_path(&object, &partner, &config, &path).unwrap();
+        let outcome = solve_whole_path(&object, &partner, &config, &path, task.goal_phi).unwrap();
         assert!(outcome.converged, "{:?}", outcome.status);
         let plan = outcome.plan.unwrap();
         let n = config.settings.intervals_per_phase;
@@ -258,16 +262,17 @@ mod tests {
     }
 
     #[test]
-    fn a_path_without_transitions_is_rejected() {
+    fn a_path_without_transitions_to_its_own_goal_is_rejected() {
         let (object, partner, config, task) = box_task();
         let mut path = stream_path(&object, &partner, &config, &task);
         path.steps.truncate(1);
+        let start_phi = path.steps[0].phi;
         assert!(matches!(
-            solve_whole_path(&object, &partner, &config, &path),
+            solve_whole_path(&object, &partner, &config, &path, start_phi),
             Err(PlannerError::InvalidInput { .. })
         ));
         path.steps.clear();
-        assert!(solve_whole_path(&object, &partner, &config, &path).is_err());
+        assert!(solve_whole_path(&object, &partner, &config, &path, task.goal_phi).is_err());
     }
 
     /// Table II's comparison on the box task (run in release with `--ignored --nocapture`):
@@ -301,7 +306,7 @@ mod tests {
                 seed_with_interpolation: seeded,
                 ..config.clone()
             };
-            let whole = solve_whole_path(&object, &partner, &config, &path).unwrap();
+            let whole = solve_whole_path(&object, &partner, &config, &path, task.goal_phi).unwrap();
             eprintln!(
                 "whole path, {}: {:.0} ms, {} iterations, {:?}, converged and verified {}",
                 if seeded { "seeded" } else { "zero seed" },

@@ -92,6 +92,38 @@ pub fn segments_with_runs(
     Ok(out)
 }
 
+/// Makes `segments` (of `path`, found by search `search`) end at `goal_phi`, the task's exact
+/// goal orientation (the search's goal is the grid orientation nearest it): the last rotation
+/// aims there, and a path that ends with no rotation gets one at its last step. Nothing changes
+/// when the path already ends at `goal_phi`.
+pub fn aim_at_exact_goal(
+    segments: &mut Vec<Segment>,
+    path: &DyadicPlan,
+    search: usize,
+    goal_phi: f64,
+) {
+    let Some(last_step) = path.steps.last() else {
+        return;
+    };
+    if (last_step.phi - goal_phi).abs() <= 1e-12 {
+        return;
+    }
+    match segments.last_mut() {
+        Some(last) if last.primitive.kind == PrimitiveKind::CntCnt => last.goal_phi = goal_phi,
+        _ => {
+            let at = path.steps.len() - 1;
+            segments.push(Segment {
+                primitive: Primitive::new(PrimitiveKind::CntCnt, Hand::Left),
+                from_step: at,
+                to_step: at,
+                goal_phi,
+                goal_contacts: [last_step.left, last_step.right],
+                search,
+            });
+        }
+    }
+}
+
 /// Where one hand is at a segment boundary: read from the last knot of the segment before, so
 /// the next segment starts where the previous one actually ended.
 #[derive(Debug, Clone, Copy, PartialEq)]

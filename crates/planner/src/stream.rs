@@ -26,13 +26,13 @@ use dcm_model::{PartnerModel, Phase, Plan, Pose, RigidObject, STANDARD_GRAVITY, 
 use dcm_nlp::{HessianMode, IpoptSolver, SolveStatus};
 use dcm_search::{
     ContactSet, DyadicParams, DyadicPlan, DyadicState, DyadicTask, PlanError, SearchError,
-    plan_path_avoiding,
+    nearest_grid_index, plan_path_avoiding,
 };
 
 use crate::error::PlannerError;
 use crate::fallback::fallback_plan;
 use crate::library::PrimitiveLibrary;
-use crate::segment::{HandState, Segment, nearest_branch, segments_with_runs};
+use crate::segment::{HandState, Segment, aim_at_exact_goal, nearest_branch, segments_with_runs};
 
 /// Everything the loop needs besides object, partner and task.
 #[derive(Debug, Clone)]
@@ -312,8 +312,9 @@ pub struct SegmentStream {
 }
 
 /// Runs the outer level for `task` and returns the stream of its segments (nothing of the
-/// inner level is solved yet). The task's goal orientation need not lie on the grid: the
-/// search aims at the nearest grid orientation and the last rotation at the exact goal.
+/// inner level is solved yet). The task's start and goal orientations need not lie on the
+/// grid: the search runs between the nearest grid orientations, the first segment leaves from
+/// the exact start and the last rotation aims at the exact goal.
 pub fn plan(
     object: &RigidObject,
     partner: &PartnerModel,
@@ -375,13 +376,11 @@ pub fn plan_with(
         primitives: library,
         failed: false,
     };
-    let phi_index = stream.grid_index(task.start_phi).ok_or_else(|| {
-        PlannerError::from(PlanError::OffGrid {
-            what: "start orientation",
-            value_deg: task.start_phi.to_degrees(),
-            step_deg: stream.config.search.phi_step.to_degrees(),
-        })
-    })?;
+    let phi_index = nearest_grid_index(
+        "start orientation",
+        task.start_phi,
+        stream.config.search.phi_step,
+    )?;
     let node = DyadicState::new(
         phi_index,
         task.start_contacts[0] as u16,
@@ -501,25 +500,23 @@ impl SegmentStream {
         }
     }
 
-    /// The discrete node of the state reached: orientation rounded to the grid, each hand's
-    /// contact the nearest discrete contact. The rounding rule: only if both hands are in
-    /// contact, the orientation lies within the goal band's angle of the grid (every converged
-    /// segment ends there) and the node passes the outer level's state rules; otherwise there
-    /// is no node to search from (a re-search is skipped, a replan fails with
-    /// [`PlannerError::NoDiscreteStart`]).
+    /// The discrete node of the state reached: the nearest grid orientation, each hand's
+    /// contact the nearest discrete contact. Only if both hands are in contact and the node
+    /// passes the outer level's state rules; otherwise there is no node to search from (a
+    /// re-search is skipped, a replan fails with [`PlannerError::NoDiscreteStart`]). Where the
+    /// object is off the grid and the path searched from the node begins with a regrasp, a
+    /// rotation to the grid comes first.
     pub fn reached_node(&self) -> Result<DyadicState, PlannerError> {
         let no = |reason: String| PlannerError::NoDiscreteStart { reason };
         let [left, right] = self
             .state
             .contact_angles()
             .ok_or_else(|| no("a hand is not in contact".into()))?;
-        let phi = self.state.pose.phi;
-        let index = self.grid_index(phi).ok_or_else(|| {
-            no(format!(
-                "orientation {:.2} deg is off the grid by more than the goal band",
-                phi.to_degrees()
-            ))
-        })?;
+        let index = nearest_grid_index(
+            "orientation reached",
+            self.state.pose.phi,
+            self.config.search.phi_step,
+        )?;
         let node = DyadicState::new(
             index,
             self.contacts.nearest(left) as u16,
@@ -540,17 +537,9 @@ impl SegmentStream {
         Ok(node)
     }
 
-    /// The grid index of `phi` if it lies within the goal band's angle of the grid.
-    fn grid_index(&self, phi: f64) -> Option<i32> {
-        let step = self.config.search.phi_step;
-        let index = (phi / step).round();
-        ((index * step - phi).abs() <= self.config.goal_tolerance.angle + 1e-9
-            && index.abs() < f64::from(i32::MAX / 2))
-        .then_some(index as i32)
-    }
-
     /// Searches from `node` to the goal and replaces the segments after the next `keep` ones
-    /// still to come by the new path's.
+    /// still to come by the new path's. The new path's segments leave from the state reached
+    /// and its last rotation lands on the exact goal, both of which may be off the grid.
     fn search_from(&mut self, node: DyadicState, keep: usize) -> Result<(), PlannerError> {
         if self.paths.len() >= self.config.max_searches {
             return Err(PlannerError::InvalidInput {
@@ -563,7 +552,7 @@ impl SegmentStream {
         let task = DyadicTask {
             start_phi: f64::from(node.phi_index) * step,
             start_contacts: [usize::from(node.left), usize::from(node.right)],
-            goal_phi: (self.goal_phi / step).round() * step,
+            goal_phi: self.goal_phi,
             goal_contacts: self.goal_contacts,
         };
         let path = match plan_path_avoiding(
@@ -587,38 +576,42 @@ impl SegmentStream {
         for s in &mut new {
             s.search = search;
         }
-        self.aim_at_exact_goal(&path, search, &mut new);
+        if keep == 0 {
+            self.leave_from_exact_start(&path, search, &mut new);
+        }
+        aim_at_exact_goal(&mut new, &path, search, self.goal_phi);
         self.segments.truncate(self.next + keep);
         self.segments.extend(new);
         self.paths.push(path);
         Ok(())
     }
 
-    /// The last rotation aims at the task's exact goal orientation (the search's goal is the
-    /// nearest grid orientation); if the path ends with no rotation, one is added.
-    fn aim_at_exact_goal(&self, path: &DyadicPlan, search: usize, new: &mut Vec<Segment>) {
-        let Some(last_step) = path.steps.last() else {
+    /// Where the object is off the grid by more than the goal band's angle (a start or a
+    /// replan anywhere) and the path begins with a regrasp, a rotation to the path's first
+    /// orientation comes first: the outer level checked the regrasp's one-hand hold there. A
+    /// path that begins with a rotation starts it from the exact orientation already.
+    fn leave_from_exact_start(&self, path: &DyadicPlan, search: usize, new: &mut Vec<Segment>) {
+        let Some(first_step) = path.steps.first() else {
             return;
         };
-        if (last_step.phi - self.goal_phi).abs() <= 1e-12 {
+        let off_grid = (self.state.pose.phi - first_step.phi).abs();
+        let rotates_first = new
+            .first()
+            .is_some_and(|s| s.primitive.kind == PrimitiveKind::CntCnt);
+        if off_grid <= self.config.goal_tolerance.angle || rotates_first {
             return;
         }
-        match new.last_mut() {
-            Some(last) if last.primitive.kind == PrimitiveKind::CntCnt => {
-                last.goal_phi = self.goal_phi;
-            }
-            _ => {
-                let at = path.steps.len() - 1;
-                new.push(Segment {
-                    primitive: Primitive::new(PrimitiveKind::CntCnt, dcm_holm::Hand::Left),
-                    from_step: at,
-                    to_step: at,
-                    goal_phi: self.goal_phi,
-                    goal_contacts: [last_step.left, last_step.right],
-                    search,
-                });
-            }
-        }
+        new.insert(
+            0,
+            Segment {
+                primitive: Primitive::new(PrimitiveKind::CntCnt, dcm_holm::Hand::Left),
+                from_step: 0,
+                to_step: 0,
+                goal_phi: first_step.phi,
+                goal_contacts: [first_step.left, first_step.right],
+                search,
+            },
+        );
     }
 
     /// Moves the object's goal position (the outer level plans orientation and contacts only;

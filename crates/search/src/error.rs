@@ -29,13 +29,9 @@ pub enum PlanError {
         expected: &'static str,
         value: f64,
     },
-    /// An angle that must lie on the orientation grid does not.
-    #[error("{what} = {value_deg} deg is not a multiple of the orientation step {step_deg} deg")]
-    OffGrid {
-        what: &'static str,
-        value_deg: f64,
-        step_deg: f64,
-    },
+    /// A start or goal orientation that is not a finite angle within the grid's range.
+    #[error("{what} = {value_deg} deg is not a finite orientation the grid can index")]
+    BadOrientation { what: &'static str, value_deg: f64 },
     /// A contact index beyond the contact set.
     #[error("contact index {index} out of range: the outline has {count} contacts per hand")]
     ContactIndex { index: usize, count: usize },

@@ -24,7 +24,7 @@ pub use astar::{SearchProblem, Solution, astar, astar_limited};
 pub use dijkstra::{Distances, dijkstra};
 pub use dyadic::{
     ContactSet, DyadicGoal, DyadicParams, DyadicPlan, DyadicProblem, DyadicState, DyadicTask,
-    HandLimits, PlanStep, PlaneBox, StepContact, Transition, Violation, build_problem, plan_path,
-    plan_path_avoiding,
+    HandLimits, PlanStep, PlaneBox, StepContact, Transition, Violation, build_problem,
+    nearest_grid_index, plan_path, plan_path_avoiding,
 };
 pub use error::{PlanError, SearchError};

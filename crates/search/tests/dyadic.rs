@@ -229,10 +229,13 @@ fn bad_tasks_are_clear_errors() {
     let object = paper_box();
     let params = arm_limits();
     let mut task = box_task(&object);
-    task.goal_phi = 45f64.to_radians();
+    task.goal_phi = f64::NAN;
     assert!(matches!(
         plan_path(&object, &follower(), &params, &task),
-        Err(PlanError::OffGrid { .. })
+        Err(PlanError::BadOrientation {
+            what: "goal orientation",
+            ..
+        })
     ));
     let mut task = box_task(&object);
     task.start_contacts = [bottom_start(&object)[1], bottom_start(&object)[0]];
@@ -316,4 +319,71 @@ fn a_forbidden_transition_is_avoided_at_no_lower_cost() {
     assert_eq!(second.steps[0].state, edge.0);
     assert!(second.cost >= first.cost - 1e-12);
     assert!((second.steps.last().unwrap().phi - FRAC_PI_2).abs() < 1e-12);
+}
+
+#[test]
+fn start_and_goal_off_the_grid_are_planned_from_and_to_their_nearest_grid_orientations() {
+    let object = paper_box();
+    let params = arm_limits();
+    for (goal_deg, grid_deg) in [(40.0, 30.0), (-55.0, -60.0), (80.0, 90.0)] {
+        let mut task = box_task(&object);
+        task.goal_phi = f64::to_radians(goal_deg);
+        let path = plan_path(&object, &follower(), &params, &task).unwrap();
+        let end = path.steps.last().unwrap().phi.to_degrees();
+        assert!(
+            (end - grid_deg).abs() < 1e-9,
+            "goal {goal_deg}: ends at {end}"
+        );
+    }
+    let mut task = box_task(&object);
+    task.start_phi = 10f64.to_radians();
+    let path = plan_path(&object, &follower(), &params, &task).unwrap();
+    assert_eq!(path.steps[0].phi, 0.0);
+    assert_eq!(
+        dcm_search::nearest_grid_index("goal", 45f64.to_radians(), 30f64.to_radians()).unwrap(),
+        2,
+        "a tie goes away from zero"
+    );
+}
+
+/// A goal off the grid: the goal node's contacts must pass the state rules at the exact goal as
+/// well, since the inner level's last rotation carries them there. From -60 deg with these
+/// contacts the goal node at -60 deg is the start itself, but at -73 deg the left hand would be
+/// out of its reach box, so the path regrasps first.
+#[test]
+fn a_goal_off_the_grid_ends_with_contacts_that_hold_at_the_exact_goal() {
+    let object = paper_box();
+    let params = box_task::reach_params(box_task::PLANNER_REACH_FLOOR);
+    let goal = -73f64.to_radians();
+    let task = DyadicTask {
+        start_phi: -60f64.to_radians(),
+        start_contacts: [15, 13],
+        goal_phi: goal,
+        goal_contacts: None,
+    };
+    let partner = box_task::carrying_follower(goal).unwrap();
+    let path = plan_path(&object, &partner, &params, &task).unwrap();
+    let end = path.steps.last().unwrap().state;
+    // The same rules on a 1 deg grid, on which -73 deg is a node.
+    let fine = DyadicParams {
+        phi_step: 1f64.to_radians(),
+        ..params.clone()
+    };
+    let at_goal = DyadicTask {
+        start_phi: goal,
+        start_contacts: [usize::from(end.left), usize::from(end.right)],
+        goal_phi: goal,
+        goal_contacts: None,
+    };
+    let (problem, start) = dcm_search::build_problem(&object, &partner, &fine, &at_goal).unwrap();
+    assert_eq!(problem.check_state(&start), Ok(()), "{path:?}");
+    let unchanged = DyadicTask {
+        start_contacts: task.start_contacts,
+        ..at_goal
+    };
+    let (problem, start) = dcm_search::build_problem(&object, &partner, &fine, &unchanged).unwrap();
+    assert!(
+        problem.check_state(&start).is_err(),
+        "the start contacts fail at -73 deg"
+    );
 }

@@ -16,7 +16,8 @@ pub mod state;
 
 pub use contacts::{Contact, ContactSet};
 pub use plan::{
-    DyadicPlan, DyadicTask, PlanStep, StepContact, build_problem, plan_path, plan_path_avoiding,
+    DyadicPlan, DyadicTask, PlanStep, StepContact, build_problem, nearest_grid_index, plan_path,
+    plan_path_avoiding,
 };
 pub use problem::{DyadicGoal, DyadicProblem};
 pub use rules::{DyadicParams, HandLimits, PlaneBox, Violation};

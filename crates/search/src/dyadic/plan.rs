@@ -1,6 +1,7 @@
 //! [`plan_path`]: the outer level's entry for the bilevel planner. It puts start and goal on the
-//! orientation grid, builds the [`DyadicProblem`] over a window around them, runs A* and returns
-//! the discrete path with the contact geometry the inner level seeds from.
+//! orientation grid (each at its nearest grid orientation: the inner level leaves from and lands
+//! on the exact angles), builds the [`DyadicProblem`] over a window around them, runs A* and
+//! returns the discrete path with the contact geometry the inner level seeds from.
 
 use dcm_model::{PartnerModel, RigidObject, rotate};
 use serde::{Deserialize, Serialize};
@@ -11,18 +12,16 @@ use super::state::{DyadicState, Transition};
 use crate::astar::astar;
 use crate::error::PlanError;
 
-/// Largest distance (rad) of a start or goal orientation from the grid that still counts as on
-/// it (scenario angles come in degrees, so their radian values carry rounding).
-const GRID_TOLERANCE: f64 = 1e-9;
-
 /// What to plan: start orientation and contacts, goal orientation and optionally goal contacts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DyadicTask {
-    /// Start orientation (rad), a multiple of the orientation step.
+    /// Start orientation (rad), any finite angle: the search starts at the nearest grid
+    /// orientation.
     pub start_phi: f64,
     /// Start contact indices `[left, right]`.
     pub start_contacts: [usize; 2],
-    /// Goal orientation (rad), a multiple of the orientation step.
+    /// Goal orientation (rad), any finite angle: the search aims at the nearest grid
+    /// orientation.
     pub goal_phi: f64,
     /// Goal contact indices `[left, right]`, or `None` for any.
     pub goal_contacts: Option<[usize; 2]>,
@@ -77,19 +76,14 @@ impl DyadicPlan {
     }
 }
 
-/// Puts `phi` on the grid of `step`.
-fn grid_index(what: &'static str, phi: f64, step: f64) -> Result<i32, PlanError> {
-    let off_grid = || PlanError::OffGrid {
-        what,
-        value_deg: phi.to_degrees(),
-        step_deg: step.to_degrees(),
-    };
-    if !phi.is_finite() {
-        return Err(off_grid());
-    }
+/// The index of the grid orientation of `step` nearest `phi` (any finite angle).
+pub fn nearest_grid_index(what: &'static str, phi: f64, step: f64) -> Result<i32, PlanError> {
     let index = (phi / step).round();
-    if (index * step - phi).abs() > GRID_TOLERANCE || index.abs() > f64::from(i32::MAX / 2) {
-        return Err(off_grid());
+    if !phi.is_finite() || index.abs() > f64::from(i32::MAX / 2) {
+        return Err(PlanError::BadOrientation {
+            what,
+            value_deg: phi.to_degrees(),
+        });
     }
     Ok(index as i32)
 }
@@ -111,9 +105,10 @@ pub fn build_problem(
 ) -> Result<(DyadicProblem, DyadicState), PlanError> {
     params.validate()?;
     let step = params.phi_step;
-    let start_index = grid_index("start orientation", task.start_phi, step)?;
-    let goal_index = grid_index("goal orientation", task.goal_phi, step)?;
-    let margin = (params.phi_margin / step + GRID_TOLERANCE).floor() as i32;
+    let start_index = nearest_grid_index("start orientation", task.start_phi, step)?;
+    let goal_index = nearest_grid_index("goal orientation", task.goal_phi, step)?;
+    // The margin's whole steps (1e-9 absorbs the rounding of a margin given in degrees).
+    let margin = (params.phi_margin / step + 1e-9).floor() as i32;
     let window = [
         start_index.min(goal_index) - margin,
         start_index.max(goal_index) + margin,
@@ -131,6 +126,7 @@ pub fn build_problem(
     let goal = DyadicGoal {
         phi_index: goal_index,
         contacts: goal_contacts,
+        phi: task.goal_phi,
     };
     let problem = DyadicProblem::new(object, partner, params.clone(), window, goal)?;
     Ok((problem, start))

@@ -40,13 +40,17 @@ use super::state::DyadicState;
 use crate::astar::SearchProblem;
 use crate::error::PlanError;
 
-/// The goal set: an orientation index, optionally with both contacts prescribed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// The goal set: an orientation index, optionally with both contacts prescribed, and the exact
+/// goal orientation, at which a goal state's contacts must pass the state rules too (the inner
+/// level's last rotation carries them from the grid orientation there).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DyadicGoal {
     /// Goal orientation index.
     pub phi_index: i32,
     /// `(left, right)` contact indices the goal must have, or `None` for any contacts.
     pub contacts: Option<(u16, u16)>,
+    /// The exact goal orientation (rad), near the grid orientation `phi_index`.
+    pub phi: f64,
 }
 
 /// One contact at one orientation, in the plane.
@@ -93,6 +97,10 @@ pub struct DyadicProblem {
     swing_cost: Vec<f64>,
     kappa: f64,
     goal: DyadicGoal,
+    /// The contacts placed at the exact goal orientation, and per contact pair its first
+    /// violated state rule there (evaluated on first use).
+    goal_orientation: Orientation,
+    goal_verdict: Vec<OnceLock<Option<Violation>>>,
     /// Transitions the inner level found infeasible: never generated (the sliding window's
     /// re-search, Sec. V).
     forbidden: HashSet<(DyadicState, DyadicState)>,
@@ -140,15 +148,11 @@ impl DyadicProblem {
         };
         let centre = Vector2::new(params.centre[0], params.centre[1]);
 
-        let count = (phi_hi - phi_lo) as usize + 1;
-        let mut orientations = Vec::with_capacity(count);
-        let mut partner_alone = Vec::with_capacity(count);
-        for index in phi_lo..=phi_hi {
-            let phi = f64::from(index) * params.phi_step;
+        // Both hands: the partner's torque drives the rotation through the node (rule 4). One
+        // hand: it holds the object still while the other swings, against that torque too when
+        // the planner asks (rules 3, 5).
+        let orientation = |phi: f64| {
             let pose = Pose::new(centre.x, centre.y, phi);
-            // Both hands: the partner's torque drives the rotation through the node (rule 4).
-            // One hand: it holds the object still while the other swings, against that torque
-            // too when the planner asks (rules 3, 5).
             let carried = held_wrench(body, partner, &pose);
             let required = if params.partner_torque_load {
                 held_wrench_with_torque(body, partner, &pose)
@@ -172,13 +176,21 @@ impl DyadicProblem {
                     }
                 })
                 .collect();
-            partner_alone.push(partner_alone_holds(&required, hold.max_assist, tol));
-            orientations.push(Orientation {
+            Orientation {
                 placed,
                 carried,
                 required,
-            });
-        }
+            }
+        };
+        let count = (phi_hi - phi_lo) as usize + 1;
+        let orientations: Vec<Orientation> = (phi_lo..=phi_hi)
+            .map(|index| orientation(f64::from(index) * params.phi_step))
+            .collect();
+        let partner_alone = orientations
+            .iter()
+            .map(|o| partner_alone_holds(&o.required, hold.max_assist, tol))
+            .collect();
+        let goal_orientation = orientation(goal.phi);
 
         let mut turn_ok = Vec::with_capacity(n * n);
         let mut swing_cost = Vec::with_capacity(n * n);
@@ -210,6 +222,8 @@ impl DyadicProblem {
             swing_cost,
             kappa: 0.0,
             goal,
+            goal_orientation,
+            goal_verdict: (0..n * n).map(|_| OnceLock::new()).collect(),
             forbidden: HashSet::new(),
         };
         problem.kappa = problem.least_feasible_radius_sum();
@@ -247,18 +261,29 @@ impl DyadicProblem {
 
     /// The verdict of pair slot `k` (orientation, left, right), evaluated on first use.
     fn pair_verdict(&self, k: usize) -> Option<Violation> {
-        *self.verdict[k].get_or_init(|| {
-            let n = self.n;
-            let o = &self.orientations[k / (n * n)];
-            state_verdict(
-                &o.placed[(k / n) % n],
-                &o.placed[k % n],
-                &self.params,
-                &o.carried,
-                self.hold.max_normal,
-                self.scale,
-            )
-        })
+        let n = self.n;
+        *self.verdict[k]
+            .get_or_init(|| self.verdict_at(&self.orientations[k / (n * n)], k % (n * n)))
+    }
+
+    /// The first state rule contact pair `pair` (left * n + right) breaks at `orientation`.
+    fn verdict_at(&self, orientation: &Orientation, pair: usize) -> Option<Violation> {
+        state_verdict(
+            &orientation.placed[pair / self.n],
+            &orientation.placed[pair % self.n],
+            &self.params,
+            &orientation.carried,
+            self.hold.max_normal,
+            self.scale,
+        )
+    }
+
+    /// Whether the contacts of `state` pass the state rules at the exact goal orientation.
+    fn feasible_at_exact_goal(&self, state: &DyadicState) -> bool {
+        let k = self.pair(state.left, state.right);
+        self.goal_verdict[k]
+            .get_or_init(|| self.verdict_at(&self.goal_orientation, k))
+            .is_none()
     }
 
     /// Removes the transition `from -> to` from the graph (both directions are kept apart: only
@@ -467,5 +492,6 @@ impl SearchProblem for DyadicProblem {
                 .goal
                 .contacts
                 .is_none_or(|(l, r)| state.left == l && state.right == r)
+            && self.feasible_at_exact_goal(state)
     }
 }
