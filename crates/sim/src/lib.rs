@@ -4,6 +4,7 @@
 //! happened (body poses, contacts and their forces). It knows nothing of planning, LCM or scenario
 //! files; the `hil` crate wires it to the rest.
 
+pub mod bench;
 pub mod control;
 mod error;
 pub mod posture;

@@ -36,6 +36,9 @@ pub const HOME_ARMS: [[f64; 7]; 2] = [
     ],
 ];
 
+/// World x of the palm frames at home (m), see [`HOME_ARMS`].
+pub const HOME_PALM_X: f64 = 0.70;
+
 /// Lift position at home (m): the default of the HRI-EU robot [ROBOT-FACTS 3].
 pub const HOME_LIFT: f64 = 0.8;
 

@@ -4,15 +4,14 @@
 
 use std::path::{Path, PathBuf};
 
-use dcm_sim::posture::{FLAT_CONTACT_OFFSET, default_gains, home_posture};
+use dcm_sim::bench::PressedScene;
+use dcm_sim::posture::{default_gains, home_posture};
 use dcm_sim::{JointTarget, RobotController, World};
 
 const STEP_S: f64 = 0.002;
 const BOX_MASS: f64 = 10.0;
 /// World x of the box's face toward the robot: centre 1.36 m - half length 0.48 m.
 const BOX_NEAR_FACE_X: f64 = 0.88;
-/// World x of the palm frames at home (posture.rs).
-const HOME_PALM_X: f64 = 0.70;
 
 fn mjcf(file: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -163,9 +162,15 @@ fn wrist_sensors_weigh_the_hands_at_rest() {
 
 #[test]
 fn palms_pushed_onto_the_box_load_it_through_the_hands() {
-    let mut world = scene_at_home();
-    let controller = RobotController::new(&world, default_gains).expect("actuators bind");
-    let bodies = robot_bodies(&world);
+    // The base drives forward until the hands' contact plane is 10 mm past the box's near face,
+    // while a spring-damper stand-in for the partner holds the box up and in place.
+    let pressed = PressedScene::new(
+        World::from_file(&mjcf("scene.xml")).expect("scene loads"),
+        BOX_NEAR_FACE_X,
+    )
+    .expect("the robot drives onto the box");
+    let world = &pressed.world;
+    let bodies = robot_bodies(world);
     let hands: Vec<String> = ["left", "right"]
         .iter()
         .flat_map(|s| {
@@ -174,48 +179,12 @@ fn palms_pushed_onto_the_box_load_it_through_the_hands() {
                 .expect("hand")
         })
         .collect();
-    let g = world.gravity()[2].abs();
-    // The partner holds the box up against gravity and in place with a spring-damper (eq. 27 in
-    // spirit: 500 N/m, 60 N s/m, 15 Nm/rad [ROBOT-FACTS 5]).
-    let hold_box = |world: &mut World| {
-        let y = world.joint_position("object_y").expect("object_y");
-        let z = world.joint_position("object_z").expect("object_z");
-        let phi = world.joint_position("object_phi").expect("object_phi");
-        let (vy, vz) = (
-            world.joint_velocity("object_y").expect("object_y"),
-            world.joint_velocity("object_z").expect("object_z"),
-        );
-        let w = world.joint_velocity("object_phi").expect("object_phi");
-        let force = [
-            0.0,
-            -500.0 * y - 60.0 * vy,
-            BOX_MASS * g - 500.0 * (z - 1.13) - 60.0 * vz,
-        ];
-        let torque = [-15.0 * phi - 1.0 * w, 0.0, 0.0];
-        world
-            .set_body_wrench("object", force, torque)
-            .expect("object body");
-    };
-    // Drive the base forward until the hands' contact plane is 10 mm past the box's near face.
-    let push_in = 0.01;
-    let base_goal = BOX_NEAR_FACE_X - (HOME_PALM_X + FLAT_CONTACT_OFFSET) + push_in;
-    let mut targets = hold_targets(&world, &controller);
-    let base_x = controller
+    let base_x = pressed
+        .controller
         .joints()
         .position(|j| j == "base_x_joint")
         .expect("base x actuator");
-    let ramp_s = 1.5;
-    let steps = (3.0 / STEP_S) as usize;
-    let mut last_u = Vec::new();
-    for k in 0..steps {
-        let t = k as f64 * STEP_S;
-        let s = (t / ramp_s).min(1.0);
-        targets[base_x].position = base_goal * (3.0 * s * s - 2.0 * s * s * s);
-        hold_box(&mut world);
-        last_u = controller.controls(&world, &targets).expect("targets");
-        world.set_controls(&last_u).expect("controls");
-        world.step(1);
-    }
+    let last_u = &pressed.controls;
     let contacts = world.contacts();
     let on_box: Vec<_> = contacts
         .iter()
@@ -300,4 +269,16 @@ fn the_cylinder_scene_holds_the_same_robot_and_one_10_kg_object() {
         .filter(|c| is_robot(&bodies, &c.body1) || is_robot(&bodies, &c.body2))
         .collect();
     assert!(touching.is_empty(), "{touching:?}");
+}
+
+#[test]
+fn the_step_benchmark_times_the_scene_with_only_the_hands_on_the_box() {
+    let world = World::from_file(&mjcf("scene.xml")).expect("scene loads");
+    let report =
+        dcm_sim::bench::contact_step_benchmark(world, BOX_NEAR_FACE_X, 20).expect("benchmark");
+    assert_eq!(report.steps, 20);
+    assert_eq!(report.timestep_s, STEP_S);
+    assert!(report.hand_object_contacts > 0, "{report:?}");
+    assert_eq!(report.contacts, report.hand_object_contacts, "{report:?}");
+    assert!(report.step_us_median > 0.0 && report.step_us_median <= report.step_us_p90);
 }
