@@ -284,8 +284,23 @@ pub fn start_contacts(
         })
 }
 
-/// All planner inputs for `scenario`: start and goal orientations from its poses.
+/// All planner inputs for `scenario`: start and goal orientations from its poses, the start
+/// contacts chosen by [`start_contacts`].
 pub fn inputs(scenario: &Scenario) -> Result<PlanInputs, PlanningError> {
+    inputs_with(scenario, start_contacts)
+}
+
+/// [`inputs`] with the start contacts chosen by `choose` from the object, the partner, the
+/// configuration and the task (whose `start_contacts` are not chosen yet).
+pub fn inputs_with(
+    scenario: &Scenario,
+    choose: impl FnOnce(
+        &RigidObject,
+        &PartnerModel,
+        &PlannerConfig,
+        &DyadicTask,
+    ) -> Result<[usize; 2], PlanningError>,
+) -> Result<PlanInputs, PlanningError> {
     let object = object(scenario)?;
     let partner = partner(scenario)?;
     let config = planner_config(scenario, &object, dyadic_params(scenario));
@@ -295,7 +310,7 @@ pub fn inputs(scenario: &Scenario) -> Result<PlanInputs, PlanningError> {
         goal_phi: scenario.goal.phi,
         goal_contacts: None,
     };
-    task.start_contacts = start_contacts(&object, &partner, &config, &task)?;
+    task.start_contacts = choose(&object, &partner, &config, &task)?;
     Ok(PlanInputs {
         task,
         object,

@@ -63,10 +63,41 @@ pub const CASES: [Case; 4] = [
     },
 ];
 
-/// What one case measured.
+/// One case as `bench replan` reports it: every case appears, one that could not plan with
+/// `planned: false` and the `reason`, one that did with what it measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseReport {
+    pub case: &'static str,
+    pub planned: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    #[serde(flatten)]
+    pub outcome: Option<ReplanOutcome>,
+}
+
+impl CaseReport {
+    /// Runs `case` ([`run_case`]) and reports it, a failure included.
+    pub fn run(case: &Case) -> Self {
+        match run_case(case) {
+            Ok(outcome) => Self {
+                case: case.name,
+                planned: true,
+                reason: None,
+                outcome: Some(outcome),
+            },
+            Err(err) => Self {
+                case: case.name,
+                planned: false,
+                reason: Some(err.to_string()),
+                outcome: None,
+            },
+        }
+    }
+}
+
+/// What one case that planned measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReplanOutcome {
-    pub case: &'static str,
     /// From the goal change (the `replan` call) until the first new segment was ready (s).
     pub first_segment_s: f64,
     /// From the goal change until the whole new path was ready (s).
@@ -84,31 +115,29 @@ pub struct ReplanOutcome {
     pub reaches_new_goal: bool,
 }
 
-/// Why a case could not run.
+/// Why a case could not run (the case's name stands beside it in the report).
 #[derive(Debug, thiserror::Error)]
 pub enum ReplanError {
-    #[error("{0}: {1}")]
-    Scenario(&'static str, dcm_scenario::ScenarioError),
-    #[error("{0}: the scenario has no goal change")]
-    NoChange(&'static str),
-    #[error("{0}: {1}")]
-    Planning(&'static str, PlanningError),
-    #[error("{0}: partner: {1}")]
-    Partner(&'static str, ModelError),
-    #[error("{0}: planner: {1}")]
-    Planner(&'static str, PlannerError),
-    #[error("{0}: the first plan has no segment")]
-    EndedEarly(&'static str),
-    #[error("{0}: the replanned stream yielded no segment")]
-    NoNewSegment(&'static str),
+    #[error(transparent)]
+    Scenario(dcm_scenario::ScenarioError),
+    #[error("the scenario has no goal change")]
+    NoChange,
+    #[error(transparent)]
+    Planning(PlanningError),
+    #[error("partner: {0}")]
+    Partner(ModelError),
+    #[error("planner: {0}")]
+    Planner(PlannerError),
+    #[error("the first plan has no segment")]
+    EndedEarly,
+    #[error("the replanned stream yielded no segment")]
+    NoNewSegment,
 }
 
 /// Runs one case: plans toward the first goal, takes the first segment, then replans toward
 /// the scenario's first goal change with the partner of that change.
 pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
-    let case = c.name;
-    let mut scenario =
-        Scenario::from_str(c.text, c.origin).map_err(|e| ReplanError::Scenario(case, e))?;
+    let mut scenario = Scenario::from_str(c.text, c.origin).map_err(ReplanError::Scenario)?;
     if c.follower {
         make_partner_follower(&mut scenario);
     }
@@ -116,11 +145,11 @@ pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
         .partner
         .changes
         .first()
-        .ok_or(ReplanError::NoChange(case))?
+        .ok_or(ReplanError::NoChange)?
         .clone();
-    let mut planned = inputs(&scenario).map_err(|e| ReplanError::Planning(case, e))?;
-    let planner = |e| ReplanError::Planner(case, e);
-    let library = prepare_library(&planned).map_err(|e| ReplanError::Planning(case, e))?;
+    let mut planned = inputs(&scenario).map_err(ReplanError::Planning)?;
+    let planner = ReplanError::Planner;
+    let library = prepare_library(&planned).map_err(ReplanError::Planning)?;
     let mut stream = dcm_planner::plan_with(
         &planned.object,
         &planned.partner,
@@ -132,13 +161,13 @@ pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
     // The goal changes while the first segment executes; the new plan takes over at its end.
     let first = stream
         .next()
-        .ok_or(ReplanError::EndedEarly(case))?
+        .ok_or(ReplanError::EndedEarly)?
         .map_err(planner)?;
     let mut converged = first.status == SegmentStatus::Converged;
     let mut plans: Vec<Plan> = vec![first.plan];
     let segments_before = plans.len();
     let takeover_s = stream.time_reached();
-    let partner = partner_at(&scenario, change.at_s).map_err(|e| ReplanError::Partner(case, e))?;
+    let partner = partner_at(&scenario, change.at_s).map_err(ReplanError::Partner)?;
 
     let begun = Instant::now();
     stream.replan(change.goal.phi, partner).map_err(planner)?;
@@ -150,11 +179,10 @@ pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
         plans.push(result.plan);
     }
     let full = begun.elapsed();
-    let first_segment = first_segment.ok_or(ReplanError::NoNewSegment(case))?;
+    let first_segment = first_segment.ok_or(ReplanError::NoNewSegment)?;
     let joined = concatenate(&plans, JOIN_TOLERANCE).map_err(planner)?;
     planned.goal = change.goal;
     Ok(ReplanOutcome {
-        case,
         first_segment_s: first_segment.as_secs_f64(),
         full_s: full.as_secs_f64(),
         takeover_s,
@@ -169,4 +197,25 @@ pub fn run_case(c: &Case) -> Result<ReplanOutcome, ReplanError> {
             planned.position_tol,
         ),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_case_that_cannot_plan_is_reported_with_its_reason() {
+        let case = Case {
+            name: "box 90 deg, no goal change",
+            text: include_str!("../../../scenarios/box_90deg.toml"),
+            origin: "box_90deg.toml",
+            follower: false,
+        };
+        let report = CaseReport::run(&case);
+        let json = serde_json::to_value(&report).unwrap();
+        assert_eq!(json["case"], "box 90 deg, no goal change");
+        assert_eq!(json["planned"], false);
+        assert_eq!(json["reason"], "the scenario has no goal change");
+        assert!(json.get("first_segment_s").is_none(), "{json}");
+    }
 }

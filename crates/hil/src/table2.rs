@@ -2,31 +2,32 @@
 //! |delta phi| in i (0, 20], ii (20, 120], iii (120, 140], iv (140, 200], v (200, 360) deg, each
 //! planned with the bilevel loop and, for the last column, optimized as one NLP.
 //!
-//! The object and the partner's gains are those of `scenarios/box_90deg.toml` (compiled in). The
-//! orientation grid is 10 deg instead of the scenario's 30: on a 30 deg grid groups i and iii
-//! hold no task at all. Start angles, directions and start contacts vary from task to task,
-//! drawn from a fixed seed; a start contact pair is drawn among the pairs the outer level
-//! accepts at the start angle and from which it finds a discrete path, so every task is
-//! solvable by the outer level and the table measures the bilevel loop.
+//! The object and the partner's gains are those of `scenarios/box_90deg.toml` (compiled in), on
+//! the paper's 30 deg orientation grid unless another step is asked for. Start angles (on the
+//! grid, in [-60, 60] deg), rotations (whole degrees anywhere in the group's range, in either
+//! direction) and start contacts vary from task to task, drawn from a fixed seed. A start contact
+//! pair is drawn among all the pairs that pass the outer level's state rules 1-5 at the start
+//! angle, whether or not a discrete path leaves from it: a task the planner cannot plan counts
+//! as a failure, so the success rate measures the planner on the tasks as a user would pose
+//! them.
 
 use std::time::Instant;
 
 use dcm_planner::PrimitiveLibrary;
 use dcm_planner::baseline::solve_whole_path;
 use dcm_scenario::Scenario;
-use dcm_search::DyadicTask;
 use serde::Serialize;
 
 use crate::planning::{
-    PlanInputs, PlanningError, feasible_starts, has_path, inputs, make_partner_follower, run_inputs,
+    PlanInputs, PlanningError, feasible_starts, inputs_with, make_partner_follower, run_inputs,
 };
 
 /// The scenario the tasks are made from.
 const BOX_SCENARIO: &str = include_str!("../../../scenarios/box_90deg.toml");
-/// Orientation grid of the benchmark (deg).
-pub const PHI_STEP_DEG: i32 = 10;
-/// Draws per task before a group stops short (tasks without any start pair that plans are
-/// redrawn; with a partner pulling hard toward a far goal there may be none).
+/// Orientation grid of the benchmark (deg): the paper's.
+pub const DEFAULT_STEP_DEG: i32 = 30;
+/// Draws per task before a group stops short (a start angle at which no contact pair passes
+/// the state rules is redrawn).
 const MAX_DRAWS: usize = 20;
 /// Seed of the task draw.
 pub const SEED: u64 = 0x7ab1e2;
@@ -83,12 +84,13 @@ pub struct BenchTask {
     pub inputs: PlanInputs,
 }
 
-/// The box scenario with start and goal orientations `start_deg`, `goal_deg` on the
-/// benchmark's grid; the partner pulls toward the goal.
+/// The box scenario from `start_deg` to `goal_deg` on an orientation grid of `step_deg`; the
+/// partner pulls toward the goal.
 pub fn box_scenario(
     start_deg: i32,
     goal_deg: i32,
     partner: BenchPartner,
+    step_deg: i32,
 ) -> Result<Scenario, dcm_scenario::ScenarioError> {
     let mut scenario = Scenario::from_str(BOX_SCENARIO, "box_90deg.toml")?;
     if partner == BenchPartner::Follower {
@@ -96,7 +98,7 @@ pub fn box_scenario(
     }
     scenario.start.phi = f64::from(start_deg).to_radians();
     scenario.goal.phi = f64::from(goal_deg).to_radians();
-    scenario.planner.orientation_step = f64::from(PHI_STEP_DEG).to_radians();
+    scenario.planner.orientation_step = f64::from(step_deg).to_radians();
     Ok(scenario)
 }
 
@@ -109,22 +111,26 @@ pub enum BenchError {
     Planning(#[from] PlanningError),
     #[error("outer level: {0}")]
     Search(#[from] dcm_search::PlanError),
+    #[error("--step-deg must be in 1..=60, got {0}")]
+    Step(i32),
 }
 
-/// `per_group` tasks per group, drawn from `seed`: a start angle in [-60, 60] deg, a rotation
-/// in the group's range in either direction, and a start contact pair the outer level accepts
-/// and finds a path from.
+/// `per_group` tasks per group, drawn from `seed` on a grid of `step_deg` (in 1..=60): a start
+/// angle on the grid in [-60, 60] deg, a rotation of whole degrees in the group's range in
+/// either direction, and a start contact pair among those that pass the state rules there.
 pub fn tasks(
     per_group: usize,
     seed: u64,
     partner: BenchPartner,
+    step_deg: i32,
 ) -> Result<Vec<BenchTask>, BenchError> {
+    if !(1..=60).contains(&step_deg) {
+        return Err(BenchError::Step(step_deg));
+    }
     let mut rng = SplitMix::new(seed);
     let mut out = Vec::new();
+    let starts = 60 / step_deg;
     for (group, low, high) in GROUPS {
-        let magnitudes: Vec<i32> = (low / PHI_STEP_DEG + 1..=high / PHI_STEP_DEG)
-            .map(|k| k * PHI_STEP_DEG)
-            .collect();
         let mut drawn = 0;
         let mut attempts = 0;
         while drawn < per_group {
@@ -133,32 +139,26 @@ pub fn tasks(
                 // The group's row shows how many tasks could be drawn.
                 break;
             }
-            let start_deg = PHI_STEP_DEG * (rng.below(13) as i32 - 6);
-            let magnitude = magnitudes[rng.below(magnitudes.len())];
+            let start_deg = step_deg * (rng.below(2 * starts as usize + 1) as i32 - starts);
+            let magnitude = low + 1 + rng.below((high - low) as usize) as i32;
             let sign = if rng.below(2) == 0 { 1 } else { -1 };
             let goal_deg = start_deg + sign * magnitude;
-            let mut inputs = match inputs(&box_scenario(start_deg, goal_deg, partner)?) {
+            let scenario = box_scenario(start_deg, goal_deg, partner, step_deg)?;
+            let inputs = inputs_with(&scenario, |object, partner, config, task| {
+                let feasible = feasible_starts(object, partner, config, task)?;
+                if feasible.is_empty() {
+                    return Err(PlanningError::NoStart {
+                        phi_deg: f64::from(start_deg),
+                    });
+                }
+                Ok(feasible[rng.below(feasible.len())])
+            });
+            let inputs = match inputs {
                 Ok(inputs) => inputs,
-                // No start pair plans toward this goal: draw another task.
+                // No contact pair passes the rules at this start: draw another task.
                 Err(PlanningError::NoStart { .. }) => continue,
                 Err(e) => return Err(e.into()),
             };
-            let i = &inputs;
-            let mut feasible = feasible_starts(&i.object, &i.partner, &i.config, &i.task)?;
-            // Draw among the feasible pairs until the outer level finds a path from one: a
-            // feasible state can be a dead end (no rotation, no regrasp out of it). Some pair
-            // has a path, since `inputs` found one.
-            while !feasible.is_empty() {
-                let pair = feasible.swap_remove(rng.below(feasible.len()));
-                let task = DyadicTask {
-                    start_contacts: pair,
-                    ..inputs.task
-                };
-                if has_path(&inputs.object, &inputs.partner, &inputs.config, &task) {
-                    inputs.task = task;
-                    break;
-                }
-            }
             out.push(BenchTask {
                 group,
                 start_deg,
@@ -234,7 +234,7 @@ pub fn run_task(task: &BenchTask, library: &mut PrimitiveLibrary) -> TaskOutcome
     };
     let i = &task.inputs;
     let begun = Instant::now();
-    match solve_whole_path(&i.object, &i.partner, &i.config, path) {
+    match solve_whole_path(&i.object, &i.partner, &i.config, path, i.task.goal_phi) {
         Ok(baseline) => {
             outcome.full_path_baseline_s = Some(baseline.wall_time.as_secs_f64());
             outcome.baseline_converged = Some(baseline.converged);
@@ -318,10 +318,10 @@ mod tests {
     }
 
     #[test]
-    fn drawn_tasks_are_reproducible_in_their_group_and_start_where_the_outer_level_plans() {
-        let a = tasks(2, SEED, BenchPartner::Follower).unwrap();
-        let b = tasks(2, SEED, BenchPartner::Follower).unwrap();
-        assert_eq!(a.len(), 2 * GROUPS.len());
+    fn drawn_tasks_are_reproducible_in_their_group_and_start_where_the_rules_hold() {
+        let a = tasks(2, SEED, BenchPartner::Scenario, DEFAULT_STEP_DEG).unwrap();
+        let b = tasks(2, SEED, BenchPartner::Scenario, DEFAULT_STEP_DEG).unwrap();
+        assert_eq!(a.len(), 2 * GROUPS.len(), "every group draws its tasks");
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(
                 (x.start_deg, x.goal_deg, x.inputs.task.start_contacts),
@@ -332,10 +332,16 @@ mod tests {
             let (_, low, high) = GROUPS.iter().find(|g| g.0 == t.group).unwrap();
             let delta = (t.goal_deg - t.start_deg).abs();
             assert!(*low < delta && delta <= *high, "{} {delta}", t.group);
-            assert_eq!(t.start_deg % PHI_STEP_DEG, 0);
+            assert_eq!(t.start_deg % DEFAULT_STEP_DEG, 0);
             let i = &t.inputs;
-            assert!(has_path(&i.object, &i.partner, &i.config, &i.task));
+            let feasible = feasible_starts(&i.object, &i.partner, &i.config, &i.task).unwrap();
+            assert!(feasible.contains(&i.task.start_contacts));
             assert_eq!(i.partner.goal.phi, f64::from(t.goal_deg).to_radians());
         }
+        assert!(
+            a.iter().any(|t| t.goal_deg % DEFAULT_STEP_DEG != 0),
+            "goals are drawn off the grid too"
+        );
+        assert!(tasks(1, SEED, BenchPartner::Follower, 0).is_err());
     }
 }

@@ -1,7 +1,8 @@
 //! Benchmarks of the planner's levels, each a subcommand: `bench holm [--json]` prints the HOLM
 //! table (Table I), `bench ik [--json]` the whole-body IK figures, `bench bilevel [--json]` the
 //! bilevel table (Table II, see `dcm_hil::table2`), `bench replan [--json]` the replanning times
-//! after a goal change (see `dcm_hil::replan_bench`). Run with `--release`.
+//! after a goal change (see `dcm_hil::replan_bench`), `bench sim [--json]` one MuJoCo step of
+//! the robot scene in contact (see `dcm_sim::bench`). Run with `--release`.
 
 use clap::{Parser, Subcommand};
 use dcm_holm::benchmark::{benchmark_primitive, measure};
@@ -46,10 +47,24 @@ enum Command {
         #[arg(long)]
         verbose: bool,
         /// Use the scenarios' partner, who leads the rotation (K_phi = 15 toward the goal),
-        /// instead of the default follower in rotation who carries half the weight: with the
-        /// leader the outer level finds no start for the large rotations (groups iii-v).
+        /// instead of the default follower in rotation who carries half the weight.
         #[arg(long)]
         leader: bool,
+        /// The outer level's orientation grid (deg); the paper's is 30.
+        #[arg(long, default_value_t = dcm_hil::table2::DEFAULT_STEP_DEG)]
+        step_deg: i32,
+    },
+    /// One MuJoCo step of the full robot scene with the palms pressing on the box.
+    Sim {
+        /// Print the JSON object (the table form prints the same keys, one a line).
+        #[arg(long)]
+        json: bool,
+        /// The scene (the robot and the box).
+        #[arg(long, default_value = "mjcf/scene.xml")]
+        scene: std::path::PathBuf,
+        /// Steps timed.
+        #[arg(long, default_value_t = 5000)]
+        steps: usize,
     },
     /// Replanning after a goal change: box 150 -> -55 deg, cylinder 90 -> 180 deg.
     Replan {
@@ -61,7 +76,7 @@ enum Command {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let command = Cli::parse().command;
-    if !matches!(command, Command::Ik { .. }) {
+    if !matches!(command, Command::Ik { .. } | Command::Sim { .. }) {
         report_kkt_solver();
     }
     match command {
@@ -76,9 +91,46 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             tasks,
             verbose,
             leader,
-        } => bilevel(json, tasks, verbose, leader),
+            step_deg,
+        } => bilevel(json, tasks, verbose, leader, step_deg),
+        Command::Sim { json, scene, steps } => sim(json, &scene, steps),
         Command::Replan { json } => replan(json),
     }
+}
+
+/// World x of the box's face toward the robot in `mjcf/scene.xml` (m): centre 1.36 m, half
+/// length 0.48 m.
+const BOX_NEAR_FACE_X: f64 = 0.88;
+
+fn sim(
+    json: bool,
+    scene: &std::path::Path,
+    steps: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let world = dcm_sim::World::from_file(scene)?;
+    let report = dcm_sim::bench::contact_step_benchmark(world, BOX_NEAR_FACE_X, steps)?;
+    if report.hand_object_contacts == 0 {
+        return Err(format!("{}: the palms did not reach the box", scene.display()).into());
+    }
+    print_report(json, &report)
+}
+
+/// Prints `report` as one JSON object, or its keys one a line.
+fn print_report(
+    json: bool,
+    report: &impl serde::Serialize,
+) -> Result<(), Box<dyn std::error::Error>> {
+    if json {
+        println!("{}", serde_json::to_string(report)?);
+        return Ok(());
+    }
+    let value = serde_json::to_value(report)?;
+    if let Some(fields) = value.as_object() {
+        for (key, v) in fields {
+            println!("{key:<22} {v}");
+        }
+    }
+    Ok(())
 }
 
 /// Which solver factorizes IPOPT's KKT systems, on stderr so that `--json` output stays one
@@ -91,26 +143,25 @@ fn report_kkt_solver() {
 }
 
 fn replan(json: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let mut outcomes = Vec::new();
-    for case in &dcm_hil::replan_bench::CASES {
-        match dcm_hil::replan_bench::run_case(case) {
-            Ok(outcome) => outcomes.push(outcome),
-            // One case failing leaves the others to measure.
-            Err(err) => eprintln!("error: {err}"),
-        }
-    }
+    use dcm_hil::replan_bench::{CASES, CaseReport};
+    let reports: Vec<CaseReport> = CASES.iter().map(CaseReport::run).collect();
     if json {
-        println!("{}", serde_json::to_string_pretty(&outcomes)?);
+        println!("{}", serde_json::to_string_pretty(&reports)?);
         return Ok(());
     }
     println!(
-        "{:<30} {:>9} {:>9} {:>9} {:>7} {:>7} {:>9} {:>10}",
+        "{:<34} {:>9} {:>9} {:>9} {:>7} {:>7} {:>9} {:>10}",
         "case", "takeover", "first s", "full s", "before", "after", "converged", "new goal"
     );
-    for o in &outcomes {
+    for report in &reports {
+        let Some(o) = &report.outcome else {
+            let reason = report.reason.as_deref().unwrap_or_default();
+            println!("{:<34} not planned: {reason}", report.case);
+            continue;
+        };
         println!(
-            "{:<30} {:>9.2} {:>9.3} {:>9.3} {:>7} {:>7} {:>9} {:>10}",
-            o.case,
+            "{:<34} {:>9.2} {:>9.3} {:>9.3} {:>7} {:>7} {:>9} {:>10}",
+            report.case,
             o.takeover_s,
             o.first_segment_s,
             o.full_s,
@@ -132,6 +183,7 @@ fn bilevel(
     per_group: usize,
     verbose: bool,
     leader: bool,
+    step_deg: i32,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use dcm_hil::table2::{BenchPartner, SEED, rows, run_task, tasks};
     let partner = if leader {
@@ -140,7 +192,7 @@ fn bilevel(
         BenchPartner::Follower
     };
     let begun = std::time::Instant::now();
-    let tasks = tasks(per_group, SEED, partner)?;
+    let tasks = tasks(per_group, SEED, partner, step_deg)?;
     // The planner builds its primitives once, at start-up; every task only sets values.
     let mut library = match tasks.first() {
         Some(task) => dcm_hil::planning::prepare_library(&task.inputs)?,
@@ -160,7 +212,8 @@ fn bilevel(
         return Ok(());
     }
     println!(
-        "Table II (box, {partner:?} partner; counts: means, times: medians over the tasks that planned)"
+        "Table II (box, {partner:?} partner, {step_deg} deg grid; counts: means, times: medians \
+         over the tasks that planned)"
     );
     println!(
         "{:<5} {:>5} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10}",
@@ -195,18 +248,7 @@ fn bilevel(
 }
 
 fn ik(json: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let report = dcm_robot::bench::ik_benchmark()?;
-    if json {
-        println!("{}", serde_json::to_string(&report)?);
-        return Ok(());
-    }
-    let value = serde_json::to_value(&report)?;
-    if let Some(fields) = value.as_object() {
-        for (key, v) in fields {
-            println!("{key:<22} {v}");
-        }
-    }
-    Ok(())
+    print_report(json, &dcm_robot::bench::ik_benchmark()?)
 }
 
 fn holm(json: bool, verbose: bool, exact_only: bool) -> Result<(), Box<dyn std::error::Error>> {
