@@ -3,12 +3,14 @@
 //! command line. Only this crate knows processes, channels and scenario files.
 //!
 //! Today it holds the foundation's smoke run (the HIL run replaces it as the parts land), the
-//! offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the bilevel and
-//! replanning benchmarks (Table II, Figs. 17/18 and 20).
+//! simulator's robot scene of a scenario ([`scene`]), the offline planning of a scenario with its
+//! Fig. 16 plot (`hil plan`), and the bilevel and replanning benchmarks (Table II, Figs. 17/18
+//! and 20).
 
 pub mod planning;
 pub mod plot;
 pub mod replan_bench;
+pub mod scene;
 pub mod smoke;
 pub mod table2;
 

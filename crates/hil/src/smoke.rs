@@ -4,23 +4,14 @@
 
 use std::fmt;
 
-use dcm_scenario::{ObjectSpec, Scenario, Shape};
+use dcm_scenario::{Scenario, Shape};
 use dcm_sim::scene::names;
-use dcm_sim::{ObjectBody, ObjectSolid, SimError, World, object_on_floor_scene};
+use dcm_sim::{World, object_on_floor_scene};
 
-/// Where the object's centre sits along world x: between robot and human (ROBOT-FACTS §4).
-const OBJECT_WORLD_X: f64 = 1.36;
+use crate::scene::{SceneError, object_body, place_object};
+
 /// Simulated time of the smoke run [s]: enough to fall from a carrying height and settle.
 const SETTLE_S: f64 = 4.0;
-
-/// Why the smoke run could not run.
-#[derive(Debug, thiserror::Error)]
-pub enum SmokeError {
-    #[error("the object's outline: {0}")]
-    Outline(#[from] dcm_model::ModelError),
-    #[error(transparent)]
-    Sim(#[from] SimError),
-}
 
 /// What the smoke run observed.
 #[derive(Clone, Debug)]
@@ -79,13 +70,11 @@ impl fmt::Display for SmokeReport {
 }
 
 /// Runs the smoke scene for `scenario`.
-pub fn run(scenario: &Scenario) -> Result<SmokeReport, SmokeError> {
+pub fn run(scenario: &Scenario) -> Result<SmokeReport, SceneError> {
     let object = object_body(&scenario.object)?;
     let xml = object_on_floor_scene(&object, scenario.sim.timestep_s);
     let mut world = World::from_xml_str(&xml, &format!("smoke scene of {}", scenario.name))?;
-    world.set_joint_position(names::SLIDE_Y, scenario.start.x)?;
-    world.set_joint_position(names::SLIDE_Z, scenario.start.z)?;
-    world.set_joint_position(names::HINGE_X, scenario.start.phi)?;
+    place_object(&mut world, scenario)?;
 
     let steps = (SETTLE_S / world.timestep()).round() as usize;
     let wall = std::time::Instant::now();
@@ -116,45 +105,4 @@ fn shape_name(shape: &Shape) -> &'static str {
         Shape::Sphere { .. } => "sphere",
         Shape::Spline { .. } => "spline",
     }
-}
-
-/// The simulator's solid for the scenario's object.
-fn object_body(spec: &ObjectSpec) -> Result<ObjectBody, SmokeError> {
-    let length = spec.length;
-    let solid = match &spec.shape {
-        Shape::Box { width, height } => ObjectSolid::Box {
-            width: *width,
-            height: *height,
-            length,
-        },
-        Shape::Cylinder { radius } => ObjectSolid::Cylinder {
-            radius: *radius,
-            length,
-        },
-        Shape::Sphere { radius } => ObjectSolid::Sphere { radius: *radius },
-        Shape::Parallelogram { .. } | Shape::Spline { .. } => ObjectSolid::Prism {
-            outline: prism_outline(&spec.shape)?,
-            length,
-        },
-    };
-    Ok(ObjectBody {
-        solid,
-        mass: spec.mass,
-        friction: spec.friction,
-        world_x: OBJECT_WORLD_X,
-    })
-}
-
-/// Points sampled on the model's outline of a parallelogram or spline section, about its CoM:
-/// the simulator collides with exactly the shape the planner reasons about.
-fn prism_outline(shape: &Shape) -> Result<Vec<[f64; 2]>, dcm_model::ModelError> {
-    /// Samples of the outline for the simulator's mesh (1 degree apart).
-    const SAMPLES: usize = 360;
-    let outline = shape.outline()?;
-    Ok((0..SAMPLES)
-        .map(|k| {
-            let p = outline.point(std::f64::consts::TAU * k as f64 / SAMPLES as f64);
-            [p.x, p.y]
-        })
-        .collect())
 }

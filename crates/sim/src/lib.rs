@@ -16,6 +16,6 @@ mod world;
 
 pub use control::{Drive, JointGains, JointTarget, RobotController};
 pub use error::SimError;
-pub use scene::{ObjectBody, ObjectSolid, object_on_floor_scene};
+pub use scene::{ObjectBody, ObjectSolid, object_on_floor_scene, robot_scene};
 pub use urdf_compile::{FT_SITES, FtSite, UrdfCompileError, compile_urdf_to_mjcf};
 pub use world::{Contact, ContactReading, World};

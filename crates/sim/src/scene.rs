@@ -104,6 +104,23 @@ impl ObjectBody {
     }
 }
 
+/// The robot's scene with `object`: everything `world.xml` (in the project's `mjcf/`) holds, the
+/// physics options, the room and the robot, plus the object on its planar joints, stepped at
+/// `timestep_s`. Load it with [`crate::World::from_xml_str_including`] and that folder.
+pub fn robot_scene(object: &ObjectBody, timestep_s: f64) -> String {
+    let (body, asset) = object.mjcf();
+    format!(
+        r#"<mujoco model="dcm_scene">
+  <include file="world.xml"/>
+  <option timestep="{timestep_s}"/>
+  <asset>{asset}</asset>
+  <worldbody>
+    {body}
+  </worldbody>
+</mujoco>"#
+    )
+}
+
 /// A floor, a light and the object: the scene of the foundation's smoke run.
 pub fn object_on_floor_scene(object: &ObjectBody, timestep_s: f64) -> String {
     let (body, asset) = object.mjcf();

@@ -2,6 +2,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
+use mujoco_rs::wrappers::MjVfs;
 
 use crate::SimError;
 
@@ -58,6 +59,37 @@ impl World {
             origin: origin.to_owned(),
             reason: e.to_string(),
         })?;
+        Ok(Self::from_model(model))
+    }
+
+    /// Loads a scene from MJCF text whose `<include>`s name files of the folder `includes`
+    /// (every `.xml` file there is offered, by its bare name); `origin` names it in errors.
+    pub fn from_xml_str_including(
+        xml: &str,
+        origin: &str,
+        includes: &Path,
+    ) -> Result<Self, SimError> {
+        let load = |reason: String| SimError::Load {
+            origin: origin.to_owned(),
+            reason,
+        };
+        let mut vfs = MjVfs::new();
+        let entries = std::fs::read_dir(includes)
+            .map_err(|e| load(format!("cannot read {}: {e}", includes.display())))?;
+        for entry in entries {
+            let name = entry
+                .map_err(|e| load(format!("cannot read {}: {e}", includes.display())))?
+                .file_name();
+            if Path::new(&name).extension().is_some_and(|x| x == "xml") {
+                vfs.add_file_from(includes, &name)
+                    .map_err(|e| load(format!("{}: {e}", includes.join(&name).display())))?;
+            }
+        }
+        // A name no file of the folder has, so the scene cannot shadow one it includes.
+        let main = "scene-from-text.mjcf";
+        vfs.add_from_buffer(main, xml.as_bytes())
+            .map_err(|e| load(e.to_string()))?;
+        let model = MjModel::from_xml_vfs(main, &vfs).map_err(|e| load(e.to_string()))?;
         Ok(Self::from_model(model))
     }
 
