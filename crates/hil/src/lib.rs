@@ -7,6 +7,8 @@
 //! Fig. 16 plot (`hil plan`), and the bilevel and replanning benchmarks (Table II, Figs. 17/18
 //! and 20).
 
+pub mod human;
+pub mod nodes;
 pub mod planning;
 pub mod plot;
 pub mod replan_bench;

@@ -210,9 +210,13 @@ impl Transport {
         channel: impl ChannelFor<M>,
         msg: &M,
     ) -> Result<(), TransportError> {
-        let name = channel.name();
+        self.publish_bytes(channel.name(), &crate::encode(msg)?)
+    }
+
+    /// Publishes `bytes` as they are on `name`: for tools that relay recorded messages, and for
+    /// tests of what a node does with bytes that are no message of the channel's type.
+    pub fn publish_bytes(&self, name: &str, bytes: &[u8]) -> Result<(), TransportError> {
         let c_channel = channel_cstring(name)?;
-        let bytes = crate::encode(msg)?;
         let len = c_uint::try_from(bytes.len())
             .map_err(|_| TransportError::TooLarge { len: bytes.len() })?;
         // SAFETY: all pointers are valid for the call; liblcm copies the data before returning.

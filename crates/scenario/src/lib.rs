@@ -34,7 +34,7 @@ use std::path::Path;
 
 pub use error::{Location, ScenarioError};
 pub use types::{
-    AxisGains, IntentChange, ObjectSpec, Pacing, PartnerIntent, PartnerSpec, PlanarPose,
+    AxisGains, HumanSpec, IntentChange, ObjectSpec, Pacing, PartnerIntent, PartnerSpec, PlanarPose,
     PlannerParams, Scenario, Shape, SimParams, SuccessCriteria,
 };
 

@@ -36,6 +36,7 @@ pub(crate) struct RawScenario {
     pub start: RawPose,
     pub goal: RawPose,
     pub partner: RawPartner,
+    pub human: Option<RawHuman>,
     #[serde(default)]
     pub planner: RawPlanner,
     #[serde(default)]
@@ -88,6 +89,14 @@ pub(crate) struct RawPartner {
 
 fn default_load_share() -> f64 {
     defaults::LOAD_SHARE
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawHuman {
+    pub stiffness: Option<[f64; 3]>,
+    pub damping: Option<[f64; 3]>,
+    pub load_share: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -72,6 +72,20 @@ pub struct PartnerSpec {
     pub changes: Vec<IntentChange>,
 }
 
+/// The simulated human's own gains, where they differ from the planner's partner model
+/// ([`PartnerSpec`]): the human follows the partner's goals and their timed changes, but pulls
+/// with these gains throughout (a change's gains change the planner's model only), so a run can
+/// test a planner whose model of its partner is wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HumanSpec {
+    /// Stiffness K^p of the human's spring-damper.
+    pub stiffness: AxisGains,
+    /// Damping D^p.
+    pub damping: AxisGains,
+    /// Fraction of the object's weight the human lifts, in [0, 1].
+    pub load_share: f64,
+}
+
 /// The partner's intention in effect at some moment.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PartnerIntent {
@@ -164,8 +178,11 @@ pub struct Scenario {
     pub start: PlanarPose,
     /// The joint goal known at the start (the partner's first intention).
     pub goal: PlanarPose,
-    /// The simulated human.
+    /// The partner as the planner models it, and the simulated human unless `human` is given.
     pub partner: PartnerSpec,
+    /// The simulated human's own gains (`[human]`, each key defaulting to `[partner]`'s), if
+    /// the file gives them.
+    pub human: Option<HumanSpec>,
     /// Planner parameters.
     pub planner: PlannerParams,
     /// Simulator parameters.

@@ -5,11 +5,12 @@
 use crate::ScenarioError;
 use crate::outline;
 use crate::raw::{
-    RawChange, RawObject, RawPartner, RawPlanner, RawScenario, RawSim, RawSuccess, ShapeKind,
+    RawChange, RawHuman, RawObject, RawPartner, RawPlanner, RawScenario, RawSim, RawSuccess,
+    ShapeKind,
 };
 use crate::types::{
-    AxisGains, IntentChange, ObjectSpec, PartnerSpec, PlanarPose, PlannerParams, Scenario, Shape,
-    SimParams, SuccessCriteria,
+    AxisGains, HumanSpec, IntentChange, ObjectSpec, PartnerSpec, PlanarPose, PlannerParams,
+    Scenario, Shape, SimParams, SuccessCriteria,
 };
 
 type Result<T> = std::result::Result<T, ScenarioError>;
@@ -36,6 +37,11 @@ pub(crate) fn scenario(raw: RawScenario, origin: &str, default_name: &str) -> Re
     let planner = check.planner(&raw.planner)?;
     let sim = check.sim(raw.sim)?;
     let partner = check.partner(&raw.partner, sim.time_limit_s)?;
+    let human = raw
+        .human
+        .as_ref()
+        .map(|h| check.human(h, &partner))
+        .transpose()?;
     let success = check.success(&raw.success)?;
     Ok(Scenario {
         name,
@@ -44,6 +50,7 @@ pub(crate) fn scenario(raw: RawScenario, origin: &str, default_name: &str) -> Re
         start,
         goal,
         partner,
+        human,
         planner,
         sim,
         success,
@@ -260,13 +267,7 @@ impl Checker<'_> {
     fn partner(&self, raw: &RawPartner, time_limit_s: f64) -> Result<PartnerSpec> {
         let stiffness = self.gains("partner.stiffness", raw.stiffness)?;
         let damping = self.gains("partner.damping", raw.damping)?;
-        let load_share = self.finite("partner.load_share", raw.load_share)?;
-        if !(0.0..=1.0).contains(&load_share) {
-            return Err(self.invalid(
-                "partner.load_share",
-                format!("must lie in [0, 1], got {load_share}"),
-            ));
-        }
+        let load_share = self.load_share("partner.load_share", raw.load_share)?;
         let mut changes: Vec<IntentChange> = Vec::with_capacity(raw.change.len());
         for (i, change) in raw.change.iter().enumerate() {
             let previous = changes.last().map(|c| c.at_s);
@@ -277,6 +278,28 @@ impl Checker<'_> {
             damping,
             load_share,
             changes,
+        })
+    }
+
+    fn load_share(&self, key: &str, value: f64) -> Result<f64> {
+        let load_share = self.finite(key, value)?;
+        if !(0.0..=1.0).contains(&load_share) {
+            return Err(self.invalid(key, format!("must lie in [0, 1], got {load_share}")));
+        }
+        Ok(load_share)
+    }
+
+    fn human(&self, raw: &RawHuman, partner: &PartnerSpec) -> Result<HumanSpec> {
+        Ok(HumanSpec {
+            stiffness: raw
+                .stiffness
+                .map_or(Ok(partner.stiffness), |g| self.gains("human.stiffness", g))?,
+            damping: raw
+                .damping
+                .map_or(Ok(partner.damping), |g| self.gains("human.damping", g))?,
+            load_share: raw.load_share.map_or(Ok(partner.load_share), |v| {
+                self.load_share("human.load_share", v)
+            })?,
         })
     }
 

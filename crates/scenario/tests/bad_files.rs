@@ -296,6 +296,14 @@ fn impossible_values_give_exact_one_line_messages() {
             edited("name = \"base\"", "name = \" \""),
             "name: must not be empty",
         ),
+        (
+            format!("{BASE}[human]\nstiffness = [350.0, -1.0, 10.5]\n"),
+            "human.stiffness[1]: must not be negative, got -1",
+        ),
+        (
+            format!("{BASE}[human]\nload_share = 1.3\n"),
+            "human.load_share: must lie in [0, 1], got 1.3",
+        ),
     ];
     assert!(rows.len() >= 20);
     let mut failures = Vec::new();
@@ -334,6 +342,12 @@ fn parser_errors_name_file_line_key_and_reason() {
             18,
             Some("partner.change[0].goal_deg"),
             "unknown field `goal_deg`",
+        ),
+        (
+            format!("{BASE}[human]\ngain = 1.0\n"),
+            19,
+            Some("human.gain"),
+            "unknown field `gain`",
         ),
         (
             format!("{BASE}[simulation]\nx = 1\n"),
@@ -416,4 +430,29 @@ fn an_unreadable_file_names_its_path() {
     let error = Scenario::from_file(&path).unwrap_err();
     assert!(matches!(error, ScenarioError::Read { .. }));
     assert!(error.to_string().starts_with(&path.display().to_string()));
+}
+
+#[test]
+fn a_human_table_gives_the_simulated_human_its_own_gains() {
+    let without = Scenario::from_str(BASE, ORIGIN).unwrap();
+    assert_eq!(
+        without.human, None,
+        "a v1 file without [human] keeps loading as before"
+    );
+    let text = format!("{BASE}[human]\nstiffness = [350.0, 350.0, 10.5]\nload_share = 0.5\n");
+    let scenario = Scenario::from_str(&text, ORIGIN).unwrap();
+    let human = scenario.human.unwrap();
+    assert_eq!(
+        [human.stiffness.x, human.stiffness.z, human.stiffness.phi],
+        [350.0, 350.0, 10.5]
+    );
+    assert_eq!(
+        human.damping, scenario.partner.damping,
+        "a key left out is [partner]'s"
+    );
+    assert_eq!(human.load_share, 0.5);
+    assert_eq!(
+        scenario.partner, without.partner,
+        "the planner's model is unchanged"
+    );
 }

@@ -50,6 +50,7 @@ fn every_scenario_file_parses_and_is_named_after_its_file() {
     stems.sort();
     for required in [
         "box_90deg",
+        "box_90deg_partner_model_off",
         "box_goal_change",
         "box_passive_partner",
         "cylinder_goal_change",
@@ -94,6 +95,31 @@ fn box_90deg_is_the_papers_main_task() {
     assert_eq!(s.planner, PlannerParams::default());
     assert_eq!(s.sim, SimParams::default());
     assert!(s.description.as_deref().unwrap().contains("90 deg"));
+}
+
+#[test]
+fn box_90deg_partner_model_off_is_box_90deg_with_a_human_30_percent_softer() {
+    let off = load("box_90deg_partner_model_off");
+    let base = load("box_90deg");
+    assert_eq!(
+        (&off.object, off.start, off.goal),
+        (&base.object, base.start, base.goal)
+    );
+    assert_eq!(
+        off.partner, base.partner,
+        "the planner's model is box_90deg's"
+    );
+    assert_eq!(base.human, None);
+    let human = off.human.unwrap();
+    let scaled = |g: AxisGains| [g.x, g.z, g.phi].map(|v| 0.7 * v);
+    let close = |a: [f64; 3], b: [f64; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9);
+    let as_array = |g: AxisGains| [g.x, g.z, g.phi];
+    assert!(close(
+        as_array(human.stiffness),
+        scaled(base.partner.stiffness)
+    ));
+    assert!(close(as_array(human.damping), scaled(base.partner.damping)));
+    assert_eq!(human.load_share, base.partner.load_share);
 }
 
 #[test]

@@ -4,6 +4,9 @@
 //! `hil plan SCENARIO.toml [--json FILE] [--plot FILE.svg]`: plan the scenario with the bilevel
 //! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
 //! exits non-zero when a segment fell back or failed the verifier, or the plan misses the goal.
+//!
+//! `hil node human SCENARIO.toml --lcm-url URL`: run the simulated human as a process (see
+//! `dcm_hil::nodes::human`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -31,6 +34,9 @@ struct Args {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run one process of the hardware-in-the-loop system (what the run launches).
+    #[command(subcommand)]
+    Node(Node),
     /// Plan the scenario offline with the bilevel planner (outer A*, inner HOLM segments).
     Plan {
         /// The scenario file (TOML, schema v1).
@@ -41,6 +47,22 @@ enum Command {
         /// Write phi(t) with the swing phases and the outer-level path as SVG (Fig. 16).
         #[arg(long, value_name = "FILE.svg")]
         plot: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum Node {
+    /// The simulated human: PARTNER_WRENCH for every OBJECT_STATE, PARTNER_INTENT on change and
+    /// at 1 Hz; prints its counts as one JSON line when HIL_STOP arrives.
+    Human {
+        /// The scenario file (TOML, schema v1).
+        scenario: PathBuf,
+        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
+        #[arg(long)]
+        lcm_url: String,
+        /// Stop with an error after this long without any message (s).
+        #[arg(long, default_value_t = 30.0)]
+        idle_timeout_s: f64,
     },
 }
 
@@ -59,6 +81,7 @@ fn main() -> ExitCode {
             }),
             _,
         ) => plan(scenario, json.as_deref(), plot.as_deref()),
+        (Some(Command::Node(node)), _) => run_node(node),
         (None, Some(scenario)) => smoke(scenario),
         (None, None) => Err(anyhow::anyhow!("no scenario file given")),
     };
@@ -69,6 +92,28 @@ fn main() -> ExitCode {
         Err(err) => {
             eprintln!("error: {err:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs one node until `HIL_STOP`, then prints what it did.
+fn run_node(node: &Node) -> anyhow::Result<bool> {
+    match node {
+        Node::Human {
+            scenario,
+            lcm_url,
+            idle_timeout_s,
+        } => {
+            let idle = std::time::Duration::try_from_secs_f64(*idle_timeout_s)
+                .with_context(|| format!("--idle-timeout-s {idle_timeout_s}"))?;
+            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
+            let human = dcm_hil::human::SimulatedHuman::new(&scenario)
+                .with_context(|| format!("the partner of {}", scenario.name))?;
+            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
+            let counts =
+                dcm_hil::nodes::human::run(&mut lcm, &human, idle).context("human node")?;
+            println!("{}", serde_json::to_string(&counts)?);
+            Ok(true)
         }
     }
 }

@@ -188,7 +188,8 @@ struct_json!(PartnerIntent {
     goal_pose,
     goal_velocity,
     stiffness,
-    damping
+    damping,
+    load_share
 });
 struct_json!(HilEvent {
     utime,
@@ -264,6 +265,7 @@ pub fn sample_partner_intent() -> PartnerIntent {
         goal_velocity: [0.0, 0.0, 0.0],
         stiffness: [50.0, 0.0, 10.0],
         damping: [20.0, 1.5, 2.0],
+        load_share: 0.5,
     }
 }
 

@@ -1,0 +1,142 @@
+//! The simulated human: the partner of eq. (27), `lambda = K^p o (y*_N - y) + D^p o (ydot*_N -
+//! ydot)` plus its constant lift `load_share m g`, following the scenario's goal and its timed
+//! changes of intention.
+//!
+//! What the human tells (the paper's oracle of the partner's intent, Sec. VI: the planner's
+//! partner model) and how it acts are kept apart: it tells the scenario's `[partner]` model with
+//! its changes, and acts with the same gains unless the scenario's `[human]` table gives gains
+//! of its own, which then hold throughout while the goals still change (a planner whose partner
+//! model is wrong).
+
+use dcm_model::{ModelError, PartnerModel, Pose, RigidBody, Velocity, Wrench};
+use dcm_scenario::Scenario;
+
+use crate::planning::{object, partner_at};
+
+/// One stretch of the scenario with one intention: from `since_s` on, the human tells `told`
+/// and acts with `acting`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Intention {
+    since_s: f64,
+    told: PartnerModel,
+    acting: PartnerModel,
+}
+
+/// The partner of a scenario over its whole run.
+#[derive(Debug, Clone)]
+pub struct SimulatedHuman {
+    body: RigidBody,
+    /// Ordered by `since_s`, the first from 0.
+    intentions: Vec<Intention>,
+}
+
+impl SimulatedHuman {
+    /// The human of `scenario`: its object's mass and the intentions of its `[partner]`
+    /// (with `[human]`'s gains for acting, if given).
+    pub fn new(scenario: &Scenario) -> Result<Self, ModelError> {
+        let body = *object(scenario)?.body();
+        let starts =
+            std::iter::once(0.0).chain(scenario.partner.changes.iter().map(|change| change.at_s));
+        let intentions = starts
+            .map(|since_s| {
+                let told = partner_at(scenario, since_s)?;
+                let acting = match &scenario.human {
+                    None => told,
+                    Some(h) => PartnerModel {
+                        stiffness: [h.stiffness.x, h.stiffness.z, h.stiffness.phi],
+                        damping: [h.damping.x, h.damping.z, h.damping.phi],
+                        load_share: h.load_share,
+                        ..told
+                    },
+                };
+                acting.validate()?;
+                Ok(Intention {
+                    since_s,
+                    told,
+                    acting,
+                })
+            })
+            .collect::<Result<Vec<_>, ModelError>>()?;
+        Ok(Self { body, intentions })
+    }
+
+    /// Which intention holds at simulated time `t_s` (its index changes exactly when the
+    /// intention does).
+    pub fn intention_index(&self, t_s: f64) -> usize {
+        self.intentions
+            .iter()
+            .rposition(|i| i.since_s <= t_s)
+            .unwrap_or(0)
+    }
+
+    /// The intention in effect at `t_s` as the human tells it: the partner model the planner is
+    /// given, and the time it took effect (s).
+    pub fn told(&self, t_s: f64) -> (PartnerModel, f64) {
+        let i = &self.intentions[self.intention_index(t_s)];
+        (i.told, i.since_s)
+    }
+
+    /// The wrench `lambda` of eq. (27) the human applies at `t_s` to the object at `pose` moving
+    /// with `velocity` (at its centre of mass, in the task plane).
+    pub fn wrench(&self, t_s: f64, pose: &Pose<f64>, velocity: &Velocity<f64>) -> Wrench<f64> {
+        self.intentions[self.intention_index(t_s)]
+            .acting
+            .wrench(&self.body, pose, velocity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"
+[object]
+shape = "box"
+width = 0.63
+height = 0.36
+length = 0.96
+mass = 10.0
+friction = 0.5
+[start]
+pose = [0.0, 1.13, 0.0]
+[goal]
+pose = [0.0, 1.13, 90.0]
+[partner]
+stiffness = [500.0, 500.0, 15.0]
+damping = [50.0, 50.0, 1.0]
+load_share = 0.5
+[[partner.change]]
+at_s = 4.0
+goal = [0.1, 1.13, -45.0]
+stiffness = [500.0, 500.0, 20.0]
+[human]
+stiffness = [350.0, 350.0, 10.5]
+"#;
+
+    #[test]
+    fn it_tells_the_partner_model_and_pulls_with_its_own_gains() {
+        let scenario = Scenario::from_str(TEXT, "human.toml").unwrap();
+        let human = SimulatedHuman::new(&scenario).unwrap();
+        assert_eq!(human.intention_index(3.999), 0);
+        assert_eq!(human.intention_index(4.0), 1);
+        let (before, since) = human.told(1.0);
+        assert_eq!((before.stiffness, since), ([500.0, 500.0, 15.0], 0.0));
+        let (after, since) = human.told(5.0);
+        assert_eq!((after.stiffness[2], since), (20.0, 4.0));
+        // At rest at the start pose: only the springs toward the goal and the lift act.
+        let rest = Pose::new(0.0, 1.13, 0.0);
+        let weight = 10.0 * dcm_model::STANDARD_GRAVITY;
+        let early = human.wrench(1.0, &rest, &Pose::default());
+        assert!((early.tau - 10.5 * std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((early.fz - 0.5 * weight).abs() < 1e-12 && early.fx.abs() < 1e-12);
+        let late = human.wrench(5.0, &rest, &Pose::default());
+        assert!(
+            (late.tau + 10.5 * 45f64.to_radians()).abs() < 1e-12,
+            "{late:?}"
+        );
+        assert!((late.fx - 350.0 * 0.1).abs() < 1e-12, "{late:?}");
+        // Damping is [partner]'s where [human] leaves it out.
+        let moving = human.wrench(1.0, &rest, &Pose::new(0.0, 0.0, 1.0));
+        assert!((moving.tau - (early.tau - 1.0)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,216 @@
+//! The human process as the run starts it (`hil node human`), driven over LCM the way the
+//! simulator drives it: every object state is answered with the wrench of eq. (27) for that
+//! tick, the intent is told at the start, at 1 Hz and when the goal changes, bytes that are no
+//! object state are counted and skipped, and `HIL_STOP` ends the process with its counts.
+
+use std::cell::RefCell;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::rc::Rc;
+use std::time::Duration;
+
+use dcm_msgs::{
+    HIL_STOP, HilStop, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
+    PartnerWrench, Transport,
+};
+use dcm_scenario::Scenario;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A udpm URL on loopback whose port no other test uses: one the OS hands out as free.
+fn private_url() -> String {
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = socket.local_addr().unwrap().port();
+    format!("udpm://239.255.76.67:{port}?ttl=0")
+}
+
+/// The node's process; killed if the test fails before the node stops by itself.
+struct Node(Option<Child>);
+
+impl Node {
+    /// Waits up to `timeout` for the process to exit and returns what it printed.
+    fn output_within(&mut self, timeout: Duration) -> std::process::Output {
+        let mut child = self.0.take().expect("the node runs");
+        let deadline = std::time::Instant::now() + timeout;
+        while child.try_wait().unwrap().is_none() {
+            if std::time::Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("the node did not stop within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        child.wait_with_output().unwrap()
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        if let Some(child) = self.0.as_mut() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+fn state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
+    ObjectState {
+        utime: (t_s * 1e6).round() as i64,
+        x: pose[0],
+        z: pose[1],
+        phi: pose[2],
+        x_dot: velocity[0],
+        z_dot: velocity[1],
+        phi_dot: velocity[2],
+        position: [1.36, pose[0], pose[1]],
+        quaternion: [1.0, 0.0, 0.0, 0.0],
+    }
+}
+
+/// Eq. (27) with the load share's lift, from the scenario's numbers.
+fn expected(scenario: &Scenario, t_s: f64, s: &ObjectState) -> [f64; 3] {
+    let intent = scenario.intent_at(t_s);
+    let (k, d, g) = (intent.stiffness, intent.damping, intent.goal);
+    let lift = scenario.partner.load_share * scenario.object.mass * 9.80665;
+    [
+        k.x * (g.x - s.x) - d.x * s.x_dot,
+        k.z * (g.z - s.z) - d.z * s.z_dot + lift,
+        k.phi * (g.phi - s.phi) - d.phi * s.phi_dot,
+    ]
+}
+
+#[test]
+fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
+    let path = root().join("scenarios/box_goal_change.toml");
+    let scenario = Scenario::from_file(&path).unwrap();
+    let change_s = scenario.partner.changes[0].at_s;
+    let url = private_url();
+    let mut node = Node(Some(
+        Command::new(env!("CARGO_BIN_EXE_hil"))
+            .args(["node", "human"])
+            .arg(&path)
+            .args(["--lcm-url", &url, "--idle-timeout-s", "20"])
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    let mut lcm = Transport::open(&url).unwrap();
+    let wrenches: Rc<RefCell<Vec<PartnerWrench>>> = Rc::default();
+    let intents: Rc<RefCell<Vec<PartnerIntent>>> = Rc::default();
+    let sink = Rc::clone(&wrenches);
+    lcm.subscribe(PARTNER_WRENCH, move |m: PartnerWrench| {
+        sink.borrow_mut().push(m)
+    })
+    .unwrap();
+    let sink = Rc::clone(&intents);
+    lcm.subscribe(PARTNER_INTENT, move |m: PartnerIntent| {
+        sink.borrow_mut().push(m)
+    })
+    .unwrap();
+
+    // The node subscribes after it starts: repeat the first state until it answers.
+    let first = state(0.0, [0.0, 1.13, 0.0], [0.0; 3]);
+    let mut answered = false;
+    for _ in 0..100 {
+        lcm.publish(OBJECT_STATE, &first).unwrap();
+        if lcm
+            .handle_until(Duration::from_millis(100), || !wrenches.borrow().is_empty())
+            .unwrap()
+        {
+            answered = true;
+            break;
+        }
+    }
+    assert!(answered, "the human node never answered");
+
+    // Not object states: another type's fingerprint, and bytes that are no message at all.
+    lcm.publish(
+        "OBJECT_STATE",
+        &HilStop {
+            utime: 0,
+            reason: "not an object state".into(),
+        },
+    )
+    .unwrap();
+    lcm.publish_bytes("OBJECT_STATE", &[0xde, 0xad, 0xbe, 0xef, 1, 2, 3])
+        .unwrap();
+
+    // Ticks of 0.1 s across the goal change, the object moving.
+    let ticks: Vec<ObjectState> = (1..=100)
+        .map(|k| {
+            let t = 0.1 * f64::from(k);
+            state(t, [0.02 * t, 1.13 - 0.01 * t, 0.1 * t], [0.02, -0.01, 0.1])
+        })
+        .collect();
+    for tick in &ticks {
+        lcm.publish(OBJECT_STATE, tick).unwrap();
+        let answered = lcm
+            .handle_until(Duration::from_secs(5), || {
+                wrenches.borrow().iter().any(|w| w.utime == tick.utime)
+            })
+            .unwrap();
+        assert!(answered, "no wrench for utime {}", tick.utime);
+    }
+    for tick in &ticks {
+        let t_s = tick.utime as f64 * 1e-6;
+        let w = wrenches
+            .borrow()
+            .iter()
+            .find(|w| w.utime == tick.utime)
+            .cloned()
+            .unwrap();
+        let [fx, fz, tau] = expected(&scenario, t_s, tick);
+        assert!(
+            (w.force_x - fx).abs() < 1e-9 && (w.force_z - fz).abs() < 1e-9,
+            "t {t_s}: {w:?} vs ({fx}, {fz}, {tau})"
+        );
+        assert!((w.torque - tau).abs() < 1e-9, "t {t_s}: {w:?} vs {tau}");
+    }
+    let answers = wrenches.borrow().iter().filter(|w| w.utime > 0).count();
+    assert_eq!(answers, ticks.len(), "one wrench per tick");
+
+    // Told at the start, again every simulated second, and when the goal changed.
+    let told = intents.borrow().clone();
+    let first_goal = scenario.goal.phi;
+    let new_goal = scenario.partner.changes[0].goal.phi;
+    assert!((told[0].goal_pose[2] - first_goal).abs() < 1e-12);
+    assert_eq!(told[0].utime, 0);
+    let before: Vec<_> = told.iter().filter(|i| i.utime == 0).collect();
+    let after: Vec<_> = told.iter().filter(|i| i.utime > 0).collect();
+    assert!(
+        before.len() >= 8,
+        "about once a second for 8 s: {}",
+        before.len()
+    );
+    assert!(
+        after.len() >= 2,
+        "on the change and a second later: {after:?}"
+    );
+    for i in &after {
+        assert_eq!(i.utime, (change_s * 1e6).round() as i64);
+        assert!((i.goal_pose[2] - new_goal).abs() < 1e-12);
+    }
+    assert_eq!(told[0].stiffness, [500.0, 500.0, 15.0]);
+    assert_eq!(told[0].load_share, scenario.partner.load_share);
+
+    lcm.publish(
+        HIL_STOP,
+        &HilStop {
+            utime: 10_000_000,
+            reason: "test over".into(),
+        },
+    )
+    .unwrap();
+    let output = node.output_within(Duration::from_secs(5));
+    assert!(output.status.success(), "{output:?}");
+    let counts: serde_json::Value =
+        serde_json::from_slice(&output.stdout).expect("one JSON line of counts");
+    assert_eq!(counts["stop_reason"], "test over");
+    assert_eq!(counts["rejected"], 2, "{counts}");
+    assert_eq!(
+        counts["wrenches"].as_u64().unwrap(),
+        wrenches.borrow().len() as u64,
+        "{counts}"
+    );
+}
