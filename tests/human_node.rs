@@ -3,9 +3,9 @@
 //! tick, the intent is told at the start, at 1 Hz and when the goal changes, bytes that are no
 //! object state are counted and skipped, and `HIL_STOP` ends the process with its counts.
 
+mod support;
+
 use std::cell::RefCell;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::rc::Rc;
 use std::time::Duration;
 
@@ -14,45 +14,7 @@ use dcm_msgs::{
     PartnerWrench, Transport,
 };
 use dcm_scenario::Scenario;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// A udpm URL on loopback whose port no other test uses: one the OS hands out as free.
-fn private_url() -> String {
-    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-    let port = socket.local_addr().unwrap().port();
-    format!("udpm://239.255.76.67:{port}?ttl=0")
-}
-
-/// The node's process; killed if the test fails before the node stops by itself.
-struct Node(Option<Child>);
-
-impl Node {
-    /// Waits up to `timeout` for the process to exit and returns what it printed.
-    fn output_within(&mut self, timeout: Duration) -> std::process::Output {
-        let mut child = self.0.take().expect("the node runs");
-        let deadline = std::time::Instant::now() + timeout;
-        while child.try_wait().unwrap().is_none() {
-            if std::time::Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("the node did not stop within {timeout:?}");
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        child.wait_with_output().unwrap()
-    }
-}
-
-impl Drop for Node {
-    fn drop(&mut self) {
-        if let Some(child) = self.0.as_mut() {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-    }
-}
+use support::{Node, private_url, root};
 
 fn state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
     ObjectState {
@@ -86,15 +48,15 @@ fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
     let scenario = Scenario::from_file(&path).unwrap();
     let change_s = scenario.partner.changes[0].at_s;
     let url = private_url();
-    let mut node = Node(Some(
-        Command::new(env!("CARGO_BIN_EXE_hil"))
-            .args(["node", "human"])
-            .arg(&path)
-            .args(["--lcm-url", &url, "--idle-timeout-s", "20"])
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    ));
+    let path_text = path.display().to_string();
+    let mut node = Node::start(&[
+        "human",
+        &path_text,
+        "--lcm-url",
+        &url,
+        "--idle-timeout-s",
+        "20",
+    ]);
     let mut lcm = Transport::open(&url).unwrap();
     let wrenches: Rc<RefCell<Vec<PartnerWrench>>> = Rc::default();
     let intents: Rc<RefCell<Vec<PartnerIntent>>> = Rc::default();
@@ -202,10 +164,7 @@ fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
         },
     )
     .unwrap();
-    let output = node.output_within(Duration::from_secs(5));
-    assert!(output.status.success(), "{output:?}");
-    let counts: serde_json::Value =
-        serde_json::from_slice(&output.stdout).expect("one JSON line of counts");
+    let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["stop_reason"], "test over");
     assert_eq!(counts["rejected"], 2, "{counts}");
     assert_eq!(

@@ -41,6 +41,12 @@ pub mod names {
     pub const SLIDE_Y: &str = "object_y";
     pub const SLIDE_Z: &str = "object_z";
     pub const HINGE_X: &str = "object_phi";
+    /// The wrist force and torque sensors of `mjcf/robot.xml`, `(force, torque)`, left then
+    /// right.
+    pub const WRIST_SENSORS: [(&str, &str); 2] = [
+        ("left_wrist_force", "left_wrist_torque"),
+        ("right_wrist_force", "right_wrist_torque"),
+    ];
 }
 
 impl ObjectBody {

@@ -5,8 +5,8 @@
 //! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
 //! exits non-zero when a segment fell back or failed the verifier, or the plan misses the goal.
 //!
-//! `hil node human SCENARIO.toml --lcm-url URL`: run the simulated human as a process (see
-//! `dcm_hil::nodes::human`).
+//! `hil node human SCENARIO.toml --lcm-url URL` and `hil node sim SCENARIO.toml --lcm-url URL`:
+//! run the simulated human or the simulator as a process (see `dcm_hil::nodes`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -64,6 +64,22 @@ enum Node {
         #[arg(long, default_value_t = 30.0)]
         idle_timeout_s: f64,
     },
+    /// The simulator: the scenario's robot scene in lockstep, ROBOT_STATE and OBJECT_STATE each
+    /// tick, then that tick's ROBOT_COMMAND and PARTNER_WRENCH applied; prints its counts as one
+    /// JSON line when HIL_STOP arrives.
+    Sim {
+        /// The scenario file (TOML, schema v1).
+        scenario: PathBuf,
+        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
+        #[arg(long)]
+        lcm_url: String,
+        /// The folder of the robot's MuJoCo files (world.xml and what it includes).
+        #[arg(long, default_value = "mjcf")]
+        mjcf: PathBuf,
+        /// Wall time a tick waits for its command and wrench before the watchdog's fault (s).
+        #[arg(long, default_value_t = 2.0)]
+        watchdog_s: f64,
+    },
 }
 
 fn main() -> ExitCode {
@@ -112,6 +128,23 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
             let counts =
                 dcm_hil::nodes::human::run(&mut lcm, &human, idle).context("human node")?;
+            println!("{}", serde_json::to_string(&counts)?);
+            Ok(true)
+        }
+        Node::Sim {
+            scenario,
+            lcm_url,
+            mjcf,
+            watchdog_s,
+        } => {
+            let watchdog = std::time::Duration::try_from_secs_f64(*watchdog_s)
+                .with_context(|| format!("--watchdog-s {watchdog_s}"))?;
+            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
+            let world = dcm_hil::scene::robot_world(&scenario, mjcf)?;
+            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
+            let steps = scenario.sim.steps_per_control();
+            let counts =
+                dcm_hil::nodes::sim::run(&mut lcm, world, steps, watchdog).context("sim node")?;
             println!("{}", serde_json::to_string(&counts)?);
             Ok(true)
         }

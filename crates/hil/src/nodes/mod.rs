@@ -2,3 +2,4 @@
 //! what it subscribes to, what it publishes, and when it stops.
 
 pub mod human;
+pub mod sim;

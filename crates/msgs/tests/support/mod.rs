@@ -156,7 +156,9 @@ struct_json!(RobotState {
     joint_names,
     position,
     velocity,
-    torque
+    torque,
+    wrist_force,
+    wrist_torque
 });
 struct_json!(RobotCommand {
     utime,
@@ -221,6 +223,8 @@ pub fn sample_robot_state() -> RobotState {
         position: vec![0.1, -1.0 / 3.0, f64::MAX],
         velocity: vec![-0.0, 1e-300, 2.5],
         torque: vec![f64::MIN_POSITIVE, -320.0, 7.25],
+        wrist_force: [[1.5, -2.0, 98.1], [0.0, -0.25, 1e-9]],
+        wrist_torque: [[0.01, -0.02, 0.0], [-7.5, 3.25, f64::EPSILON]],
     }
 }
 

@@ -1,0 +1,273 @@
+//! The simulator process, the robot's hardware: the scenario's robot scene
+//! ([`crate::scene::robot_world`]) stepped in lockstep. Every control tick it publishes
+//! `ROBOT_STATE` (joints, wrist force-torque sensors) and `OBJECT_STATE` (the planar pose and
+//! velocity) stamped with the simulated time, waits for that tick's `ROBOT_COMMAND` and
+//! `PARTNER_WRENCH` (the same `utime`), applies the command through the joint-impedance
+//! controller ([`dcm_sim::control`]) and the wrench to the object, and steps
+//! `sim.steps_per_control()` physics steps.
+//!
+//! The watchdog: when a tick's command (or wrench) has not come within the wall-clock time-out,
+//! the sim publishes a `fault` on `HIL_EVENT` and goes on without it, holding the last commanded
+//! posture (or with no partner wrench) until that sender is heard again. `HIL_STOP` ends the
+//! process; a message that does not decode is counted and skipped.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+use dcm_msgs::{
+    HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
+    PartnerWrench, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport, TransportError,
+};
+use dcm_sim::posture::{default_gains, home_posture};
+use dcm_sim::scene::names;
+use dcm_sim::{JointTarget, RobotController, SimError, World};
+use serde::Serialize;
+
+/// What the node did, printed when it stops.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct SimCounts {
+    pub ticks: u64,
+    pub commands: u64,
+    pub wrenches: u64,
+    /// Ticks the watchdog went on without the command or the wrench.
+    pub missed_commands: u64,
+    pub missed_wrenches: u64,
+    /// Messages on a subscribed channel that did not decode as its type, or a command whose
+    /// joint count is not the robot's.
+    pub rejected: u64,
+    pub stop_reason: String,
+}
+
+/// Why the simulator stopped without a `HIL_STOP`.
+#[derive(Debug, thiserror::Error)]
+pub enum SimNodeError {
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+/// The inputs of one tick as they arrive, newest kept.
+#[derive(Default)]
+struct Inbox {
+    command: Option<RobotCommand>,
+    wrench: Option<PartnerWrench>,
+    stop: Option<HilStop>,
+}
+
+/// Runs the robot of `world` (a scene of [`crate::scene::robot_world`]) in lockstep on `lcm`,
+/// `steps_per_tick` physics steps a tick, until `HIL_STOP`; a tick waits at most `watchdog`
+/// (wall clock) for its command and its wrench.
+pub fn run(
+    lcm: &mut Transport,
+    mut world: World,
+    steps_per_tick: usize,
+    watchdog: Duration,
+) -> Result<SimCounts, SimNodeError> {
+    world.set_joint_positions(&home_posture())?;
+    let controller = RobotController::new(&world, default_gains)?;
+    let joints: Vec<String> = controller.joints().map(str::to_owned).collect();
+    let mut targets: Vec<JointTarget> = joints
+        .iter()
+        .map(|j| {
+            Ok(JointTarget {
+                position: world.joint_position(j)?,
+                ..JointTarget::default()
+            })
+        })
+        .collect::<Result<_, SimError>>()?;
+    let inbox: Rc<RefCell<Inbox>> = Rc::default();
+    let sink = Rc::clone(&inbox);
+    lcm.subscribe(ROBOT_COMMAND, move |m: RobotCommand| {
+        sink.borrow_mut().command = Some(m)
+    })?;
+    let sink = Rc::clone(&inbox);
+    lcm.subscribe(PARTNER_WRENCH, move |m: PartnerWrench| {
+        sink.borrow_mut().wrench = Some(m)
+    })?;
+    let sink = Rc::clone(&inbox);
+    lcm.subscribe(HIL_STOP, move |m: HilStop| {
+        sink.borrow_mut().stop.get_or_insert(m);
+    })?;
+
+    let mut counts = SimCounts::default();
+    let mut controls = vec![0.0; joints.len()];
+    // A sender the watchdog gave up on is not waited for until it is heard again.
+    let (mut command_lost, mut wrench_lost) = (false, false);
+    let mut wrench = [0.0; 3];
+    loop {
+        let utime = (world.time() * 1e6).round() as i64;
+        lcm.publish(
+            ROBOT_STATE,
+            &robot_state(&world, utime, &joints, &controls)?,
+        )?;
+        lcm.publish(OBJECT_STATE, &object_state(&world, utime)?)?;
+        counts.ticks += 1;
+
+        let begun = Instant::now();
+        let (mut have_command, mut have_wrench) = (false, false);
+        loop {
+            match lcm.handle_timeout(Duration::from_millis(10)) {
+                Ok(_) => {}
+                Err(TransportError::Decode { .. }) => counts.rejected += 1,
+                Err(e) => return Err(e.into()),
+            }
+            let mut arrived = inbox.borrow_mut();
+            if let Some(stop) = arrived.stop.take() {
+                counts.stop_reason = stop.reason;
+                return Ok(counts);
+            }
+            if let Some(command) = arrived.command.take() {
+                command_lost = false;
+                if command.utime == utime {
+                    have_command = true;
+                    if apply_command(&command, &mut targets) {
+                        counts.commands += 1;
+                    } else {
+                        counts.rejected += 1;
+                    }
+                }
+            }
+            if let Some(w) = arrived.wrench.take() {
+                wrench_lost = false;
+                if w.utime == utime {
+                    have_wrench = true;
+                    counts.wrenches += 1;
+                    wrench = [w.force_x, w.force_z, w.torque];
+                }
+            }
+            drop(arrived);
+            let waiting_command = !have_command && !command_lost;
+            let waiting_wrench = !have_wrench && !wrench_lost;
+            if !waiting_command && !waiting_wrench {
+                break;
+            }
+            if begun.elapsed() > watchdog {
+                for (waiting, lost, who, what) in [
+                    (
+                        waiting_command,
+                        &mut command_lost,
+                        "ROBOT_COMMAND",
+                        "holding the last posture",
+                    ),
+                    (
+                        waiting_wrench,
+                        &mut wrench_lost,
+                        "PARTNER_WRENCH",
+                        "no partner wrench",
+                    ),
+                ] {
+                    if waiting {
+                        *lost = true;
+                        lcm.publish(HIL_EVENT, &fault(utime, who, what, watchdog))?;
+                    }
+                }
+                break;
+            }
+        }
+        counts.missed_commands += u64::from(!have_command);
+        counts.missed_wrenches += u64::from(!have_wrench);
+        if !have_command {
+            for t in &mut targets {
+                t.velocity = 0.0;
+                t.feedforward = 0.0;
+            }
+        }
+        if !have_wrench {
+            wrench = [0.0; 3];
+        }
+        world.set_body_wrench(
+            names::OBJECT_BODY,
+            [0.0, wrench[0], wrench[1]],
+            [wrench[2], 0.0, 0.0],
+        )?;
+        controls = controller.controls(&world, &targets)?;
+        world.set_controls(&controls)?;
+        world.step(steps_per_tick);
+    }
+}
+
+/// Takes `command`'s set-points as the joint targets; false (and the targets unchanged) when
+/// its arrays do not have one entry per joint.
+fn apply_command(command: &RobotCommand, targets: &mut [JointTarget]) -> bool {
+    let n = targets.len();
+    if [
+        command.position.len(),
+        command.velocity.len(),
+        command.torque_ff.len(),
+    ] != [n; 3]
+    {
+        return false;
+    }
+    for (k, t) in targets.iter_mut().enumerate() {
+        *t = JointTarget {
+            position: command.position[k],
+            velocity: command.velocity[k],
+            feedforward: command.torque_ff[k],
+        };
+    }
+    true
+}
+
+fn robot_state(
+    world: &World,
+    utime: i64,
+    joints: &[String],
+    controls: &[f64],
+) -> Result<RobotState, SimError> {
+    let mut position = Vec::with_capacity(joints.len());
+    let mut velocity = Vec::with_capacity(joints.len());
+    for joint in joints {
+        position.push(world.joint_position(joint)?);
+        velocity.push(world.joint_velocity(joint)?);
+    }
+    let mut wrist_force = [[0.0; 3]; 2];
+    let mut wrist_torque = [[0.0; 3]; 2];
+    for (k, (force, torque)) in names::WRIST_SENSORS.iter().enumerate() {
+        wrist_force[k] = three(world.sensor(force)?);
+        wrist_torque[k] = three(world.sensor(torque)?);
+    }
+    Ok(RobotState {
+        utime,
+        num_joints: joints.len() as i32,
+        num_names: joints.len() as i32,
+        joint_names: joints.to_vec(),
+        position,
+        velocity,
+        torque: controls.to_vec(),
+        wrist_force,
+        wrist_torque,
+    })
+}
+
+fn three(values: Vec<f64>) -> [f64; 3] {
+    [0, 1, 2].map(|k| values.get(k).copied().unwrap_or(f64::NAN))
+}
+
+fn object_state(world: &World, utime: i64) -> Result<ObjectState, SimError> {
+    let phi = world.joint_position(names::HINGE_X)?;
+    let (s, c) = (0.5 * phi).sin_cos();
+    Ok(ObjectState {
+        utime,
+        x: world.joint_position(names::SLIDE_Y)?,
+        z: world.joint_position(names::SLIDE_Z)?,
+        phi,
+        x_dot: world.joint_velocity(names::SLIDE_Y)?,
+        z_dot: world.joint_velocity(names::SLIDE_Z)?,
+        phi_dot: world.joint_velocity(names::HINGE_X)?,
+        position: world.body_position(names::OBJECT_BODY)?,
+        // The planar joints turn the object about world +x only.
+        quaternion: [c, s, 0.0, 0.0],
+    })
+}
+
+fn fault(utime: i64, channel: &str, consequence: &str, watchdog: Duration) -> HilEvent {
+    HilEvent {
+        utime,
+        source: "sim".into(),
+        kind: "fault".into(),
+        message: format!("no {channel} for this tick within {watchdog:?}: {consequence}"),
+        value: watchdog.as_secs_f64(),
+    }
+}

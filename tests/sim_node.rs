@@ -1,0 +1,228 @@
+//! The simulator and the human as the run starts them (`hil node sim`, `hil node human`), in
+//! lockstep over LCM, with this test in the place of the IK holding the home posture: the human
+//! carries the whole weight and turns the box toward 90 deg, so the box must follow the damped
+//! oscillator of eq. (27) about its long axis, the robot must hold still, the watchdog must report
+//! a missing command and hold, and both processes must stop on `HIL_STOP` with their counts.
+
+mod support;
+
+use std::cell::RefCell;
+use std::collections::VecDeque;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+use dcm_msgs::{
+    HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
+    RobotCommand, RobotState, Transport,
+};
+use support::{Node, private_url};
+
+/// The box of box_90deg (10 kg, 0.63 m x 0.36 m section) carried wholly by a partner who turns
+/// it toward 90 deg: K = 500 N/m and 15 N m/rad, D = 50 N s/m and 1 N m s/rad.
+const SCENARIO: &str = r#"
+name = "carried_turn"
+[object]
+shape = "box"
+width = 0.63
+height = 0.36
+length = 0.96
+mass = 10.0
+friction = 0.5
+[start]
+pose = [0.0, 1.13, 0.0]
+[goal]
+pose = [0.0, 1.13, 90.0]
+[partner]
+stiffness = [500.0, 500.0, 15.0]
+damping = [50.0, 50.0, 1.0]
+load_share = 1.0
+"#;
+
+/// phi(t) of the box about its long axis under the partner's spring-damper from rest at 0:
+/// I phi'' = K (phi* - phi) - D phi', with I = m (w^2 + h^2) / 12 of the solid box.
+fn oscillator(t: f64) -> f64 {
+    let inertia = 10.0 * (0.63f64.powi(2) + 0.36f64.powi(2)) / 12.0;
+    let (k, d, goal) = (15.0, 1.0, 90f64.to_radians());
+    let omega = (k / inertia).sqrt();
+    let zeta = d / (2.0 * (k * inertia).sqrt());
+    let omega_d = omega * (1.0 - zeta * zeta).sqrt();
+    let decay = (-zeta * omega * t).exp();
+    goal * (1.0 - decay * ((omega_d * t).cos() + zeta * omega / omega_d * (omega_d * t).sin()))
+}
+
+fn hold(state: &RobotState, home: &[f64]) -> RobotCommand {
+    RobotCommand {
+        utime: state.utime,
+        plan_id: -1,
+        num_joints: home.len() as i32,
+        position: home.to_vec(),
+        velocity: vec![0.0; home.len()],
+        torque_ff: vec![0.0; home.len()],
+    }
+}
+
+#[test]
+fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("carried_turn.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let scenario = scenario.display().to_string();
+    let mjcf = support::root().join("mjcf").display().to_string();
+    let url = private_url();
+    let mut lcm = Transport::open(&url).unwrap();
+    let states: Rc<RefCell<VecDeque<RobotState>>> = Rc::default();
+    let objects: Rc<RefCell<Vec<ObjectState>>> = Rc::default();
+    let events: Rc<RefCell<Vec<HilEvent>>> = Rc::default();
+    let sink = Rc::clone(&states);
+    lcm.subscribe(ROBOT_STATE, move |m: RobotState| {
+        sink.borrow_mut().push_back(m)
+    })
+    .unwrap();
+    let sink = Rc::clone(&objects);
+    lcm.subscribe(OBJECT_STATE, move |m: ObjectState| {
+        sink.borrow_mut().push(m)
+    })
+    .unwrap();
+    let sink = Rc::clone(&events);
+    lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
+        .unwrap();
+    let mut human = Node::start(&["human", &scenario, "--lcm-url", &url]);
+    // The human subscribes before the simulator's first tick, which would otherwise wait for
+    // the watchdog.
+    std::thread::sleep(Duration::from_millis(500));
+    let mut sim = Node::start(&[
+        "sim",
+        &scenario,
+        "--lcm-url",
+        &url,
+        "--mjcf",
+        &mjcf,
+        "--watchdog-s",
+        "0.5",
+    ]);
+
+    // Two bad commands first (another type's fingerprint, a wrong joint count), then hold home
+    // for 3 s of simulated time: 600 ticks at 200 Hz.
+    let mut home: Option<Vec<f64>> = None;
+    let mut first: Option<RobotState> = None;
+    let mut last: Option<RobotState> = None;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while last.as_ref().is_none_or(|s| s.utime < 3_000_000) {
+        assert!(Instant::now() < deadline, "the lockstep run stalled");
+        lcm.handle_timeout(Duration::from_millis(50)).unwrap();
+        let pending: Vec<RobotState> = states.borrow_mut().drain(..).collect();
+        for state in pending {
+            if home.is_none() {
+                lcm.publish(
+                    "ROBOT_COMMAND",
+                    &HilStop {
+                        utime: 0,
+                        reason: "not a command".into(),
+                    },
+                )
+                .unwrap();
+                let short = hold(&state, &state.position[1..]);
+                lcm.publish(ROBOT_COMMAND, &short).unwrap();
+                home = Some(state.position.clone());
+                first = Some(state.clone());
+            }
+            lcm.publish(ROBOT_COMMAND, &hold(&state, home.as_ref().unwrap()))
+                .unwrap();
+            last = Some(state);
+        }
+    }
+    let (first, last) = (first.unwrap(), last.unwrap());
+    assert_eq!(first.num_joints, 32);
+    assert_eq!(first.joint_names.len(), 32);
+    assert!(
+        events.borrow().iter().all(|e| e.kind != "fault"),
+        "{:?}",
+        events.borrow()
+    );
+    // The robot held still, and its wrist sensors weigh the hands (nothing else touches them).
+    for (k, (a, b)) in first.position.iter().zip(&last.position).enumerate() {
+        assert!(
+            (a - b).abs() < 2e-3,
+            "joint {} moved {a} -> {b}",
+            first.joint_names[k]
+        );
+    }
+    for hand in 0..2 {
+        let f = last.wrist_force[hand];
+        let norm = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        assert!(norm > 5.0 && norm < 100.0, "hand {hand}: {f:?}");
+    }
+    // The box: carried in place, turning as the oscillator does.
+    let objects = objects.borrow().clone();
+    assert!(objects.len() >= 600, "{}", objects.len());
+    for o in &objects {
+        let t = o.utime as f64 * 1e-6;
+        assert!(
+            (o.z - 1.13).abs() < 5e-3 && o.x.abs() < 1e-3,
+            "t {t}: {o:?}"
+        );
+        let expected = oscillator(t);
+        assert!(
+            (o.phi - expected).abs() < 2f64.to_radians(),
+            "t {t}: phi {:.2} deg, the oscillator {:.2} deg",
+            o.phi.to_degrees(),
+            expected.to_degrees()
+        );
+    }
+    let turned = objects.iter().map(|o| o.phi).fold(f64::MIN, f64::max);
+    assert!(
+        turned > 100f64.to_radians(),
+        "overshoot of the underdamped turn: {turned}"
+    );
+
+    // No more commands: the watchdog reports it and the simulator goes on holding.
+    let silent = Instant::now();
+    lcm.handle_until(Duration::from_secs(5), || {
+        events.borrow().iter().any(|e| e.kind == "fault")
+    })
+    .unwrap();
+    let fault = events.borrow().iter().find(|e| e.kind == "fault").cloned();
+    let fault = fault.expect("a fault when the commands stopped");
+    assert_eq!(fault.source, "sim");
+    assert!(fault.message.contains("ROBOT_COMMAND"), "{fault:?}");
+    assert!(silent.elapsed() >= Duration::from_millis(400));
+    states.borrow_mut().clear();
+    lcm.handle_until(Duration::from_secs(5), || states.borrow().len() >= 50)
+        .unwrap();
+    let held = states
+        .borrow()
+        .back()
+        .cloned()
+        .expect("the simulator goes on ticking");
+    for (a, b) in first.position.iter().zip(&held.position) {
+        assert!((a - b).abs() < 2e-3, "the hold drifted {a} -> {b}");
+    }
+
+    lcm.publish(
+        HIL_STOP,
+        &HilStop {
+            utime: held.utime,
+            reason: "test over".into(),
+        },
+    )
+    .unwrap();
+    let counts = sim.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["stop_reason"], "test over");
+    assert_eq!(counts["rejected"], 2, "{counts}");
+    assert_eq!(counts["missed_wrenches"], 0, "{counts}");
+    assert!(
+        counts["missed_commands"].as_u64().unwrap() >= 50,
+        "{counts}"
+    );
+    assert!(counts["commands"].as_u64().unwrap() >= 600, "{counts}");
+    let human = human.counts_within(Duration::from_secs(5));
+    // Every tick's wrench arrived, but perhaps the one of the tick the stop cut short.
+    let (answered, applied) = (
+        human["wrenches"].as_u64().unwrap(),
+        counts["wrenches"].as_u64().unwrap(),
+    );
+    assert!(
+        answered >= applied && answered <= applied + 1,
+        "{human} {counts}"
+    );
+}

@@ -1,0 +1,65 @@
+//! What the process tests share: the repository root, an LCM URL of the test's own, and a node
+//! process that is killed if the test fails before the node stops.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A udpm URL on loopback whose port no other test uses: one the OS hands out as free.
+pub fn private_url() -> String {
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = socket.local_addr().unwrap().port();
+    format!("udpm://239.255.76.67:{port}?ttl=0")
+}
+
+/// A `hil node ...` process; killed if the test fails before the node stops by itself.
+pub struct Node(Option<Child>);
+
+impl Node {
+    /// Starts `hil node` with `args`, its standard output captured.
+    pub fn start(args: &[&str]) -> Node {
+        let child = Command::new(env!("CARGO_BIN_EXE_hil"))
+            .arg("node")
+            .args(args)
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        Node(Some(child))
+    }
+
+    /// Waits up to `timeout` for the process to exit and returns what it printed.
+    pub fn output_within(&mut self, timeout: Duration) -> Output {
+        let mut child = self.0.take().expect("the node runs");
+        let deadline = Instant::now() + timeout;
+        while child.try_wait().unwrap().is_none() {
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("the node did not stop within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        child.wait_with_output().unwrap()
+    }
+
+    /// The counts the node printed as its last line, once it exited successfully.
+    pub fn counts_within(&mut self, timeout: Duration) -> serde_json::Value {
+        let output = self.output_within(timeout);
+        assert!(output.status.success(), "{output:?}");
+        serde_json::from_slice(&output.stdout).expect("one JSON line of counts")
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        if let Some(child) = self.0.as_mut() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
