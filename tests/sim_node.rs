@@ -226,3 +226,29 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
         "{human} {counts}"
     );
 }
+
+#[test]
+fn a_simulator_left_alone_stops_instead_of_running_on() {
+    let mjcf = support::root().join("mjcf").display().to_string();
+    let scenario = support::root()
+        .join("scenarios/box_90deg.toml")
+        .display()
+        .to_string();
+    let url = private_url();
+    let mut sim = Node::start(&[
+        "sim",
+        &scenario,
+        "--lcm-url",
+        &url,
+        "--mjcf",
+        &mjcf,
+        "--watchdog-s",
+        "0.2",
+        "--idle-timeout-s",
+        "1",
+    ]);
+    let begun = Instant::now();
+    let output = sim.output_within(Duration::from_secs(10));
+    assert!(!output.status.success(), "{output:?}");
+    assert!(begun.elapsed() >= Duration::from_secs(1));
+}

@@ -79,6 +79,9 @@ enum Node {
         /// Wall time a tick waits for its command and wrench before the watchdog's fault (s).
         #[arg(long, default_value_t = 2.0)]
         watchdog_s: f64,
+        /// Stop with an error after this long without any command or wrench (s).
+        #[arg(long, default_value_t = 30.0)]
+        idle_timeout_s: f64,
     },
 }
 
@@ -136,15 +139,18 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             lcm_url,
             mjcf,
             watchdog_s,
+            idle_timeout_s,
         } => {
             let watchdog = std::time::Duration::try_from_secs_f64(*watchdog_s)
                 .with_context(|| format!("--watchdog-s {watchdog_s}"))?;
+            let idle = std::time::Duration::try_from_secs_f64(*idle_timeout_s)
+                .with_context(|| format!("--idle-timeout-s {idle_timeout_s}"))?;
             let scenario = dcm_scenario::Scenario::from_file(scenario)?;
             let world = dcm_hil::scene::robot_world(&scenario, mjcf)?;
             let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
             let steps = scenario.sim.steps_per_control();
-            let counts =
-                dcm_hil::nodes::sim::run(&mut lcm, world, steps, watchdog).context("sim node")?;
+            let counts = dcm_hil::nodes::sim::run(&mut lcm, world, steps, watchdog, idle)
+                .context("sim node")?;
             println!("{}", serde_json::to_string(&counts)?);
             Ok(true)
         }

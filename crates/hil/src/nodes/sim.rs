@@ -46,6 +46,8 @@ pub enum SimNodeError {
     Transport(#[from] TransportError),
     #[error(transparent)]
     Sim(#[from] SimError),
+    #[error("no command and no wrench for {0:?} (are the other nodes running?)")]
+    Idle(Duration),
 }
 
 /// The inputs of one tick as they arrive, newest kept.
@@ -58,12 +60,14 @@ struct Inbox {
 
 /// Runs the robot of `world` (a scene of [`crate::scene::robot_world`]) in lockstep on `lcm`,
 /// `steps_per_tick` physics steps a tick, until `HIL_STOP`; a tick waits at most `watchdog`
-/// (wall clock) for its command and its wrench.
+/// (wall clock) for its command and its wrench, and the node gives up after `idle` (wall clock)
+/// without either, so that it never runs on alone.
 pub fn run(
     lcm: &mut Transport,
     mut world: World,
     steps_per_tick: usize,
     watchdog: Duration,
+    idle: Duration,
 ) -> Result<SimCounts, SimNodeError> {
     world.set_joint_positions(&home_posture())?;
     let controller = RobotController::new(&world, default_gains)?;
@@ -96,7 +100,11 @@ pub fn run(
     // A sender the watchdog gave up on is not waited for until it is heard again.
     let (mut command_lost, mut wrench_lost) = (false, false);
     let mut wrench = [0.0; 3];
+    let mut last_heard = Instant::now();
     loop {
+        if last_heard.elapsed() > idle {
+            return Err(SimNodeError::Idle(idle));
+        }
         let utime = (world.time() * 1e6).round() as i64;
         lcm.publish(
             ROBOT_STATE,
@@ -120,6 +128,7 @@ pub fn run(
             }
             if let Some(command) = arrived.command.take() {
                 command_lost = false;
+                last_heard = Instant::now();
                 if command.utime == utime {
                     have_command = true;
                     if apply_command(&command, &mut targets) {
@@ -131,6 +140,7 @@ pub fn run(
             }
             if let Some(w) = arrived.wrench.take() {
                 wrench_lost = false;
+                last_heard = Instant::now();
                 if w.utime == utime {
                     have_wrench = true;
                     counts.wrenches += 1;
