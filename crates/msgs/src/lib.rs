@@ -171,3 +171,5 @@ pub const PARTNER_INTENT: Channel<PartnerIntent> = Channel::new("PARTNER_INTENT"
 pub const HIL_EVENT: Channel<HilEvent> = Channel::new("HIL_EVENT");
 /// Stop everything, orchestrator -> all nodes, once.
 pub const HIL_STOP: Channel<HilStop> = Channel::new("HIL_STOP");
+/// The robot's hybrid plan, segment by segment as it is ready, planner -> IK.
+pub const DCM_PLAN: Channel<DcmPlan> = Channel::new("DCM_PLAN");

@@ -60,6 +60,8 @@ fn every_type_round_trips_and_rejects_bad_lengths() {
     rejects_truncation_and_trailing::<HilEvent>(&b);
     let b = round_trip(&support::sample_hil_stop());
     rejects_truncation_and_trailing::<HilStop>(&b);
+    let b = round_trip(&support::sample_dcm_plan());
+    rejects_truncation_and_trailing::<DcmPlan>(&b);
     let b = round_trip(&support::sample_nested());
     rejects_truncation_and_trailing::<support::fixture::Nested>(&b);
     round_trip(&RobotState::default());

@@ -25,6 +25,8 @@ fn generated_hashes() -> Vec<(&'static str, u64, u64)> {
         row::<PartnerIntent>(),
         row::<HilEvent>(),
         row::<HilStop>(),
+        row::<DcmPlanKnot>(),
+        row::<DcmPlan>(),
         row::<fixture::Sample>(),
         row::<fixture::Nested>(),
     ]
@@ -215,6 +217,7 @@ fn python_decodes_rust_bytes_and_rust_decodes_python_bytes() {
         case(support::sample_partner_intent()),
         case(support::sample_hil_event()),
         case(support::sample_hil_stop()),
+        case(support::sample_dcm_plan()),
         case(support::sample_nested()),
     ];
     let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
@@ -231,6 +234,7 @@ fn python_decodes_rust_bytes_and_rust_decodes_python_bytes() {
         "nested": {
             "fixture.nested_t:one": "fixture.sample_t",
             "fixture.nested_t:many": "fixture.sample_t",
+            "dcm.dcm_plan_t:knots": "dcm.dcm_plan_knot_t",
         },
     });
     let out = support::python(py.path(), INTEROP_PY, &request.to_string());

@@ -201,6 +201,33 @@ struct_json!(HilEvent {
     value
 });
 struct_json!(HilStop { utime, reason });
+struct_json!(DcmPlanKnot {
+    t,
+    pose,
+    velocity,
+    phase,
+    polar,
+    point,
+    force
+});
+struct_json!(DcmPlan {
+    utime,
+    plan_id,
+    takeover_utime,
+    segment,
+    last,
+    kind,
+    hand,
+    converged,
+    from_pose,
+    from_velocity,
+    intent_goal,
+    intent_stiffness,
+    intent_damping,
+    intent_load_share,
+    num_knots,
+    knots
+});
 struct_json!(fixture::Sample { a, ok });
 
 impl ToJson for fixture::Nested {
@@ -287,6 +314,36 @@ pub fn sample_hil_stop() -> HilStop {
     HilStop {
         utime: i64::MIN,
         reason: String::new(),
+    }
+}
+
+pub fn sample_dcm_plan() -> DcmPlan {
+    let knot = |t: f64, phase: [i8; 2]| DcmPlanKnot {
+        t,
+        pose: [0.01 * t, 1.13, 0.5 * t],
+        velocity: [0.01, 0.0, 0.5],
+        phase,
+        polar: [[-2.1, 0.3], [-1.0, 0.25]],
+        point: [[0.2, 0.95], [-0.2, 0.95]],
+        force: [[1.5, 49.0], [-1.5, 0.0]],
+    };
+    DcmPlan {
+        utime: 1_500_000,
+        plan_id: 3,
+        takeover_utime: 1_620_000,
+        segment: 1,
+        last: 0,
+        kind: "Cnt&Cnt2Sw".into(),
+        hand: "right".into(),
+        converged: 1,
+        from_pose: [0.0, 1.13, 0.2],
+        from_velocity: [0.0, 0.0, 0.01],
+        intent_goal: [0.0, 1.13, std::f64::consts::FRAC_PI_2],
+        intent_stiffness: [500.0, 500.0, 0.0],
+        intent_damping: [50.0, 50.0, 1.0],
+        intent_load_share: 0.5,
+        num_knots: 2,
+        knots: vec![knot(0.0, [0, 0]), knot(0.25, [0, 1])],
     }
 }
 
