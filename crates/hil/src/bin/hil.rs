@@ -5,8 +5,8 @@
 //! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
 //! exits non-zero when a segment fell back or failed the verifier, or the plan misses the goal.
 //!
-//! `hil node human SCENARIO.toml --lcm-url URL` and `hil node sim SCENARIO.toml --lcm-url URL`:
-//! run the simulated human or the simulator as a process (see `dcm_hil::nodes`).
+//! `hil node human|planner|sim SCENARIO.toml --lcm-url URL`: run the simulated human, the
+//! planner or the simulator as a process (see `dcm_hil::nodes`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -60,6 +60,23 @@ enum Node {
         /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
         #[arg(long)]
         lcm_url: String,
+        /// Stop with an error after this long without any message (s).
+        #[arg(long, default_value_t = 30.0)]
+        idle_timeout_s: f64,
+    },
+    /// The planner: DCM_PLAN segment by segment from the OBJECT_STATE and PARTNER_INTENT it
+    /// receives, a replan on every new intent; prints its counts as one JSON line when HIL_STOP
+    /// arrives.
+    Planner {
+        /// The scenario file (TOML, schema v1): the object and the planner's parameters.
+        scenario: PathBuf,
+        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
+        #[arg(long)]
+        lcm_url: String,
+        /// Hand out the next segment once the plan handed out ends less than this after the
+        /// latest object state (s of simulated time).
+        #[arg(long, default_value_t = 2.0)]
+        horizon_s: f64,
         /// Stop with an error after this long without any message (s).
         #[arg(long, default_value_t = 30.0)]
         idle_timeout_s: f64,
@@ -131,6 +148,23 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
             let counts =
                 dcm_hil::nodes::human::run(&mut lcm, &human, idle).context("human node")?;
+            println!("{}", serde_json::to_string(&counts)?);
+            Ok(true)
+        }
+        Node::Planner {
+            scenario,
+            lcm_url,
+            horizon_s,
+            idle_timeout_s,
+        } => {
+            let horizon = std::time::Duration::try_from_secs_f64(*horizon_s)
+                .with_context(|| format!("--horizon-s {horizon_s}"))?;
+            let idle = std::time::Duration::try_from_secs_f64(*idle_timeout_s)
+                .with_context(|| format!("--idle-timeout-s {idle_timeout_s}"))?;
+            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
+            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
+            let counts = dcm_hil::nodes::planner::run(&mut lcm, &scenario, horizon, idle)
+                .context("planner node")?;
             println!("{}", serde_json::to_string(&counts)?);
             Ok(true)
         }

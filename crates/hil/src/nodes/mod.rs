@@ -2,4 +2,5 @@
 //! what it subscribes to, what it publishes, and when it stops.
 
 pub mod human;
+pub mod planner;
 pub mod sim;

@@ -1,0 +1,199 @@
+//! The planner process as the run starts it (`hil node planner`), with this test in the place of
+//! the simulator and the human: the plan comes out segment by segment as the receding horizon
+//! reaches it, joins without a jump, ends at the goal, and a new intent makes a replan that
+//! takes over exactly where the handed-out segments end and reaches the new goal.
+
+mod support;
+
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+use dcm_msgs::{
+    DCM_PLAN, DcmPlan, HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState,
+    PARTNER_INTENT, PartnerIntent, Transport,
+};
+use support::{Node, private_url};
+
+/// The box of box_90deg with a partner who follows the rotation and carries half the weight
+/// (the planner's follower): its plans regrasp, so they have several segments.
+const SCENARIO: &str = r#"
+name = "follower_turn"
+[object]
+shape = "box"
+width = 0.63
+height = 0.36
+length = 0.96
+mass = 10.0
+friction = 0.5
+[start]
+pose = [0.0, 1.13, 0.0]
+[goal]
+pose = [0.0, 1.13, 90.0]
+[partner]
+stiffness = [500.0, 500.0, 0.0]
+damping = [50.0, 50.0, 1.0]
+load_share = 0.5
+"#;
+
+const HORIZON_S: f64 = 2.0;
+
+fn intent(goal_deg: f64) -> PartnerIntent {
+    PartnerIntent {
+        utime: 0,
+        goal_pose: [0.0, 1.13, goal_deg.to_radians()],
+        goal_velocity: [0.0; 3],
+        stiffness: [500.0, 500.0, 0.0],
+        damping: [50.0, 50.0, 1.0],
+        load_share: 0.5,
+    }
+}
+
+fn at_rest(t_s: f64) -> ObjectState {
+    ObjectState {
+        utime: (t_s * 1e6).round() as i64,
+        x: 0.0,
+        z: 1.13,
+        phi: 0.0,
+        position: [1.36, 0.0, 1.13],
+        quaternion: [1.0, 0.0, 0.0, 0.0],
+        ..ObjectState::default()
+    }
+}
+
+/// Segment `k`'s start in simulated time (s).
+fn start_s(segment: &DcmPlan) -> f64 {
+    (segment.takeover_utime as f64 * 1e-6) + segment.knots[0].t
+}
+
+/// The segments of one plan join without a jump in time, pose or velocity.
+fn check_joined(segments: &[DcmPlan]) {
+    for (k, pair) in segments.windows(2).enumerate() {
+        let (end, start) = (pair[0].knots.last().unwrap(), &pair[1].knots[0]);
+        assert!(
+            (end.t - start.t).abs() < 1e-9,
+            "segment {k}: {} -> {}",
+            end.t,
+            start.t
+        );
+        for i in 0..3 {
+            assert!(
+                (end.pose[i] - start.pose[i]).abs() < 1e-6,
+                "segment {k} pose"
+            );
+            assert!(
+                (end.velocity[i] - start.velocity[i]).abs() < 1e-6,
+                "segment {k} velocity"
+            );
+        }
+        assert_eq!(pair[1].segment, pair[0].segment + 1);
+    }
+}
+
+#[test]
+fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("follower_turn.toml");
+    std::fs::write(&path, SCENARIO).unwrap();
+    let path = path.display().to_string();
+    let url = private_url();
+    let horizon = HORIZON_S.to_string();
+    let mut node = Node::start(&["planner", &path, "--lcm-url", &url, "--horizon-s", &horizon]);
+    let mut lcm = Transport::open(&url).unwrap();
+    let plans: Rc<RefCell<Vec<DcmPlan>>> = Rc::default();
+    let events: Rc<RefCell<Vec<HilEvent>>> = Rc::default();
+    let sink = Rc::clone(&plans);
+    lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push(m))
+        .unwrap();
+    let sink = Rc::clone(&events);
+    lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
+        .unwrap();
+
+    // Tell the intent and the state until the first segment comes (the node starts first).
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while plans.borrow().is_empty() {
+        assert!(Instant::now() < deadline, "no plan");
+        lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
+        lcm.publish(OBJECT_STATE, &at_rest(0.0)).unwrap();
+        lcm.handle_timeout(Duration::from_millis(200)).unwrap();
+    }
+    lcm.publish_bytes("PARTNER_INTENT", &[1, 2, 3]).unwrap();
+    // At 0 s nothing beyond the horizon is handed out, however long one waits.
+    lcm.handle_timeout(Duration::from_millis(500)).unwrap();
+    let first = plans.borrow()[0].clone();
+    assert_eq!((first.plan_id, first.segment), (0, 0));
+    assert_eq!(first.from_pose, [0.0, 1.13, 0.0]);
+    for i in 0..3 {
+        assert!((first.knots[0].pose[i] - first.from_pose[i]).abs() < 1e-9);
+    }
+    assert!(first.takeover_utime >= 0 && first.takeover_utime < 5_000_000);
+    assert!(first.intent_goal[2] > 1.5 && first.converged == 1);
+    assert!(plans.borrow().iter().all(|s| start_s(s) < HORIZON_S));
+    assert!(
+        plans.borrow().iter().all(|s| s.last == 0),
+        "a 90 deg turn is longer than 2 s"
+    );
+
+    // Time goes on; at 2 s the partner wants the box back at 0 deg.
+    let mut t = 0.0;
+    let mut replanned_at = None;
+    while !plans.borrow().iter().any(|s| s.plan_id == 1 && s.last == 1) {
+        assert!(Instant::now() < deadline, "the replan did not finish");
+        t += 0.25;
+        if t >= 2.0 && replanned_at.is_none() {
+            lcm.publish(PARTNER_INTENT, &intent(0.0)).unwrap();
+            replanned_at = Some(plans.borrow().len());
+        }
+        lcm.publish(OBJECT_STATE, &at_rest(t)).unwrap();
+        lcm.handle_timeout(Duration::from_millis(50)).unwrap();
+        if let Some(s) = plans.borrow().last() {
+            assert!(
+                start_s(s) < t + HORIZON_S + 0.25,
+                "{} handed out at {t}",
+                start_s(s)
+            );
+        }
+    }
+    let plans = plans.borrow().clone();
+    let old: Vec<DcmPlan> = plans.iter().filter(|s| s.plan_id == 0).cloned().collect();
+    let new: Vec<DcmPlan> = plans.iter().filter(|s| s.plan_id == 1).cloned().collect();
+    check_joined(&old);
+    check_joined(&new);
+    assert!(
+        old.len() >= 2 && !old.iter().any(|s| s.last == 1),
+        "cut short by the replan"
+    );
+    // The new plan takes over where the handed-out segments of the old one end, from that state.
+    let end = old.last().unwrap().knots.last().unwrap();
+    let handed_out_end = old[0].takeover_utime as f64 * 1e-6 + end.t;
+    assert!((new[0].takeover_utime as f64 * 1e-6 - handed_out_end).abs() < 1e-6);
+    assert!(new[0].knots[0].t.abs() < 1e-9);
+    for i in 0..3 {
+        assert!((new[0].knots[0].pose[i] - end.pose[i]).abs() < 1e-9);
+        assert!((new[0].from_pose[i] - end.pose[i]).abs() < 1e-9);
+    }
+    let last = new.last().unwrap().knots.last().unwrap();
+    assert!(
+        last.pose[2].abs() < 5f64.to_radians(),
+        "ends at {} rad",
+        last.pose[2]
+    );
+    assert!(new.iter().all(|s| s.intent_goal[2] == 0.0));
+    let kinds: Vec<String> = events.borrow().iter().map(|e| e.kind.clone()).collect();
+    assert_eq!(kinds, ["plan", "replan"], "{:?}", events.borrow());
+    assert!(replanned_at.is_some());
+
+    lcm.publish(
+        HIL_STOP,
+        &HilStop {
+            utime: (t * 1e6) as i64,
+            reason: "test over".into(),
+        },
+    )
+    .unwrap();
+    let counts = node.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["plans"], 2, "{counts}");
+    assert_eq!(counts["failed_plans"], 0, "{counts}");
+    assert_eq!(counts["rejected"], 1, "{counts}");
+    assert_eq!(counts["segments"].as_u64().unwrap(), plans.len() as u64);
+}
