@@ -17,24 +17,8 @@ use support::{Node, private_url};
 
 /// The box of box_90deg with a partner who follows the rotation and carries half the weight
 /// (the planner's follower): its plans regrasp, so they have several segments.
-const SCENARIO: &str = r#"
-name = "follower_turn"
-[object]
-shape = "box"
-width = 0.63
-height = 0.36
-length = 0.96
-mass = 10.0
-friction = 0.5
-[start]
-pose = [0.0, 1.13, 0.0]
-[goal]
-pose = [0.0, 1.13, 90.0]
-[partner]
-stiffness = [500.0, 500.0, 0.0]
-damping = [50.0, 50.0, 1.0]
-load_share = 0.5
-"#;
+const PARTNER: &str =
+    "stiffness = [500.0, 500.0, 0.0]\ndamping = [50.0, 50.0, 1.0]\nload_share = 0.5";
 
 const HORIZON_S: f64 = 2.0;
 
@@ -94,7 +78,7 @@ fn check_joined(segments: &[DcmPlan]) {
 fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("follower_turn.toml");
-    std::fs::write(&path, SCENARIO).unwrap();
+    std::fs::write(&path, support::box_scenario("follower_turn", 90.0, PARTNER)).unwrap();
     let path = path.display().to_string();
     let url = private_url();
     let horizon = HORIZON_S.to_string();

@@ -19,24 +19,8 @@ use support::{Node, private_url};
 
 /// The box of box_90deg (10 kg, 0.63 m x 0.36 m section) carried wholly by a partner who turns
 /// it toward 90 deg: K = 500 N/m and 15 N m/rad, D = 50 N s/m and 1 N m s/rad.
-const SCENARIO: &str = r#"
-name = "carried_turn"
-[object]
-shape = "box"
-width = 0.63
-height = 0.36
-length = 0.96
-mass = 10.0
-friction = 0.5
-[start]
-pose = [0.0, 1.13, 0.0]
-[goal]
-pose = [0.0, 1.13, 90.0]
-[partner]
-stiffness = [500.0, 500.0, 15.0]
-damping = [50.0, 50.0, 1.0]
-load_share = 1.0
-"#;
+const PARTNER: &str =
+    "stiffness = [500.0, 500.0, 15.0]\ndamping = [50.0, 50.0, 1.0]\nload_share = 1.0";
 
 /// phi(t) of the box about its long axis under the partner's spring-damper from rest at 0:
 /// I phi'' = K (phi* - phi) - D phi', with I = m (w^2 + h^2) / 12 of the solid box.
@@ -65,7 +49,11 @@ fn hold(state: &RobotState, home: &[f64]) -> RobotCommand {
 fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = dir.path().join("carried_turn.toml");
-    std::fs::write(&scenario, SCENARIO).unwrap();
+    std::fs::write(
+        &scenario,
+        support::box_scenario("carried_turn", 90.0, PARTNER),
+    )
+    .unwrap();
     let scenario = scenario.display().to_string();
     let mjcf = support::root().join("mjcf").display().to_string();
     let url = private_url();

@@ -11,6 +11,29 @@ pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// A scenario of the paper's box (box_90deg's: 0.63 m x 0.36 m section, 0.96 m long, 10 kg,
+/// mu 0.5) turning from 0 to `goal_deg`, with the `[partner]` table's body `partner` (TOML
+/// lines).
+pub fn box_scenario(name: &str, goal_deg: f64, partner: &str) -> String {
+    format!(
+        r#"name = "{name}"
+[object]
+shape = "box"
+width = 0.63
+height = 0.36
+length = 0.96
+mass = 10.0
+friction = 0.5
+[start]
+pose = [0.0, 1.13, 0.0]
+[goal]
+pose = [0.0, 1.13, {goal_deg:?}]
+[partner]
+{partner}
+"#
+    )
+}
+
 /// A udpm URL on loopback whose port no other test uses: one the OS hands out as free.
 pub fn private_url() -> String {
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();

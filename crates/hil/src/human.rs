@@ -89,54 +89,42 @@ impl SimulatedHuman {
 mod tests {
     use super::*;
 
-    const TEXT: &str = r#"
-[object]
-shape = "box"
-width = 0.63
-height = 0.36
-length = 0.96
-mass = 10.0
-friction = 0.5
-[start]
-pose = [0.0, 1.13, 0.0]
-[goal]
-pose = [0.0, 1.13, 90.0]
-[partner]
-stiffness = [500.0, 500.0, 15.0]
-damping = [50.0, 50.0, 1.0]
-load_share = 0.5
-[[partner.change]]
-at_s = 4.0
-goal = [0.1, 1.13, -45.0]
-stiffness = [500.0, 500.0, 20.0]
-[human]
-stiffness = [350.0, 350.0, 10.5]
-"#;
+    /// The shipped box task whose human is 30% softer than the planner's model, with a change of
+    /// goal and stiffness at 4 s.
+    fn scenario() -> Scenario {
+        let text = format!(
+            "{}\n[[partner.change]]\nat_s = 4.0\ngoal = [0.1, 1.13, -45.0]\nstiffness = [500.0, \
+             500.0, 20.0]\n",
+            include_str!("../../../scenarios/box_90deg_partner_model_off.toml")
+        );
+        Scenario::from_str(&text, "box_90deg_partner_model_off.toml").unwrap()
+    }
 
     #[test]
     fn it_tells_the_partner_model_and_pulls_with_its_own_gains() {
-        let scenario = Scenario::from_str(TEXT, "human.toml").unwrap();
-        let human = SimulatedHuman::new(&scenario).unwrap();
+        let human = SimulatedHuman::new(&scenario()).unwrap();
         assert_eq!(human.intention_index(3.999), 0);
         assert_eq!(human.intention_index(4.0), 1);
         let (before, since) = human.told(1.0);
         assert_eq!((before.stiffness, since), ([500.0, 500.0, 15.0], 0.0));
         let (after, since) = human.told(5.0);
         assert_eq!((after.stiffness[2], since), (20.0, 4.0));
-        // At rest at the start pose: only the springs toward the goal and the lift act.
+        // At rest at the start pose only the springs toward the goal act (no load share).
         let rest = Pose::new(0.0, 1.13, 0.0);
-        let weight = 10.0 * dcm_model::STANDARD_GRAVITY;
         let early = human.wrench(1.0, &rest, &Pose::default());
         assert!((early.tau - 10.5 * std::f64::consts::FRAC_PI_2).abs() < 1e-12);
-        assert!((early.fz - 0.5 * weight).abs() < 1e-12 && early.fx.abs() < 1e-12);
+        assert!(
+            early.fz.abs() < 1e-12 && early.fx.abs() < 1e-12,
+            "{early:?}"
+        );
         let late = human.wrench(5.0, &rest, &Pose::default());
         assert!(
             (late.tau + 10.5 * 45f64.to_radians()).abs() < 1e-12,
             "{late:?}"
         );
         assert!((late.fx - 350.0 * 0.1).abs() < 1e-12, "{late:?}");
-        // Damping is [partner]'s where [human] leaves it out.
+        // Its own damping too: 0.7 N m s/rad against the model's 1.
         let moving = human.wrench(1.0, &rest, &Pose::new(0.0, 0.0, 1.0));
-        assert!((moving.tau - (early.tau - 1.0)).abs() < 1e-12);
+        assert!((moving.tau - (early.tau - 0.7)).abs() < 1e-12);
     }
 }

@@ -92,15 +92,7 @@ impl PressedScene {
     pub fn new(mut world: World, near_face_x: f64) -> Result<Self, SimError> {
         world.set_joint_positions(&home_posture())?;
         let controller = RobotController::new(&world, default_gains)?;
-        let targets: Vec<JointTarget> = controller
-            .joints()
-            .map(|j| {
-                Ok(JointTarget {
-                    position: world.joint_position(j)?,
-                    ..JointTarget::default()
-                })
-            })
-            .collect::<Result<_, SimError>>()?;
+        let targets = controller.hold_targets(&world);
         let base_x = controller
             .joints()
             .position(|j| j == "base_x_joint")

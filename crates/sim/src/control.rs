@@ -129,6 +129,19 @@ impl RobotController {
         self.channels.iter().map(|c| c.drive)
     }
 
+    /// Targets that hold every actuated joint where `world` has it, at rest, without
+    /// feed-forward (in actuator order).
+    pub fn hold_targets(&self, world: &World) -> Vec<JointTarget> {
+        let qpos = world.data().qpos();
+        self.channels
+            .iter()
+            .map(|c| JointTarget {
+                position: qpos[c.qpos],
+                ..JointTarget::default()
+            })
+            .collect()
+    }
+
     /// One control per actuator for the targets (one per actuator, in actuator order) at the
     /// world's current state.
     pub fn controls(&self, world: &World, targets: &[JointTarget]) -> Result<Vec<f64>, SimError> {

@@ -27,17 +27,6 @@ fn scene_at_home() -> World {
     world
 }
 
-/// Targets holding every actuated joint at its current position.
-fn hold_targets(world: &World, controller: &RobotController) -> Vec<JointTarget> {
-    controller
-        .joints()
-        .map(|j| JointTarget {
-            position: world.joint_position(j).expect("actuated joint"),
-            ..JointTarget::default()
-        })
-        .collect()
-}
-
 fn robot_bodies(world: &World) -> Vec<String> {
     world.subtree_bodies("base_x_link").expect("robot root")
 }
@@ -94,7 +83,7 @@ fn the_scene_runs_at_the_controllers_step() {
 fn home_is_held_for_5_s_within_1_mm_under_gravity_compensation() {
     let mut world = scene_at_home();
     let controller = RobotController::new(&world, default_gains).expect("actuators bind");
-    let targets = hold_targets(&world, &controller);
+    let targets = controller.hold_targets(&world);
     let mut self_contacts = 0;
     let drift = run_and_measure_drift(&mut world, &controller, &targets, 5.0, &mut self_contacts);
     eprintln!("home drift with bias compensation: {:.3} mm", drift * 1e3);
@@ -129,7 +118,7 @@ fn home_has_no_self_contact() {
 fn wrist_sensors_weigh_the_hands_at_rest() {
     let mut world = scene_at_home();
     let controller = RobotController::new(&world, default_gains).expect("actuators bind");
-    let targets = hold_targets(&world, &controller);
+    let targets = controller.hold_targets(&world);
     let mut ignored = 0;
     run_and_measure_drift(&mut world, &controller, &targets, 0.5, &mut ignored);
     let g = world.gravity()[2].abs();

@@ -132,6 +132,12 @@ fn main() -> ExitCode {
     }
 }
 
+/// A duration flag's value as a duration, or an error naming the flag.
+fn seconds(flag: &str, value: f64) -> anyhow::Result<std::time::Duration> {
+    std::time::Duration::try_from_secs_f64(value)
+        .with_context(|| format!("{flag} {value} is not a duration in seconds"))
+}
+
 /// Runs one node until `HIL_STOP`, then prints what it did.
 fn run_node(node: &Node) -> anyhow::Result<bool> {
     match node {
@@ -140,8 +146,7 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             lcm_url,
             idle_timeout_s,
         } => {
-            let idle = std::time::Duration::try_from_secs_f64(*idle_timeout_s)
-                .with_context(|| format!("--idle-timeout-s {idle_timeout_s}"))?;
+            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
             let scenario = dcm_scenario::Scenario::from_file(scenario)?;
             let human = dcm_hil::human::SimulatedHuman::new(&scenario)
                 .with_context(|| format!("the partner of {}", scenario.name))?;
@@ -157,10 +162,8 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             horizon_s,
             idle_timeout_s,
         } => {
-            let horizon = std::time::Duration::try_from_secs_f64(*horizon_s)
-                .with_context(|| format!("--horizon-s {horizon_s}"))?;
-            let idle = std::time::Duration::try_from_secs_f64(*idle_timeout_s)
-                .with_context(|| format!("--idle-timeout-s {idle_timeout_s}"))?;
+            let horizon = seconds("--horizon-s", *horizon_s)?;
+            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
             let scenario = dcm_scenario::Scenario::from_file(scenario)?;
             let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
             let counts = dcm_hil::nodes::planner::run(&mut lcm, &scenario, horizon, idle)
@@ -175,10 +178,8 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             watchdog_s,
             idle_timeout_s,
         } => {
-            let watchdog = std::time::Duration::try_from_secs_f64(*watchdog_s)
-                .with_context(|| format!("--watchdog-s {watchdog_s}"))?;
-            let idle = std::time::Duration::try_from_secs_f64(*idle_timeout_s)
-                .with_context(|| format!("--idle-timeout-s {idle_timeout_s}"))?;
+            let watchdog = seconds("--watchdog-s", *watchdog_s)?;
+            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
             let scenario = dcm_scenario::Scenario::from_file(scenario)?;
             let world = dcm_hil::scene::robot_world(&scenario, mjcf)?;
             let mut lcm = dcm_msgs::Transport::open(lcm_url)?;

@@ -10,11 +10,12 @@ use std::time::{Duration, Instant};
 
 use dcm_model::Pose;
 use dcm_msgs::{
-    HIL_STOP, HilStop, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
+    HIL_STOP, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
     PartnerWrench, Transport, TransportError,
 };
 use serde::Serialize;
 
+use super::latest;
 use crate::human::SimulatedHuman;
 
 /// How often the intent is repeated while it holds (s of simulated time).
@@ -47,16 +48,13 @@ pub fn run(
     human: &SimulatedHuman,
     idle: Duration,
 ) -> Result<HumanCounts, NodeError> {
+    // Every state gets its answer: they are queued, not only the newest kept.
     let states: Rc<RefCell<VecDeque<ObjectState>>> = Rc::default();
-    let stop: Rc<RefCell<Option<HilStop>>> = Rc::default();
     let inbox = Rc::clone(&states);
     lcm.subscribe(OBJECT_STATE, move |m: ObjectState| {
         inbox.borrow_mut().push_back(m)
     })?;
-    let stopped = Rc::clone(&stop);
-    lcm.subscribe(HIL_STOP, move |m: HilStop| {
-        stopped.borrow_mut().get_or_insert(m);
-    })?;
+    let stop = latest(lcm, HIL_STOP)?;
     let mut counts = HumanCounts::default();
     // The intention last told and the simulated time it was last published.
     let mut told: Option<(usize, f64)> = None;

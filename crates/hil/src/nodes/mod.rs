@@ -4,3 +4,24 @@
 pub mod human;
 pub mod planner;
 pub mod sim;
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use dcm_msgs::{Channel, LcmType, Transport, TransportError};
+
+/// The newest message of `channel` that arrived while the transport dispatched, taken out by
+/// the node's loop (a slot per channel: a node that must answer every message queues them
+/// instead).
+type Latest<M> = Rc<RefCell<Option<M>>>;
+
+/// Subscribes to `channel`, keeping the newest message in the slot returned.
+fn latest<M: LcmType + 'static>(
+    lcm: &mut Transport,
+    channel: Channel<M>,
+) -> Result<Latest<M>, TransportError> {
+    let slot: Latest<M> = Rc::default();
+    let sink = Rc::clone(&slot);
+    lcm.subscribe(channel, move |m: M| *sink.borrow_mut() = Some(m))?;
+    Ok(slot)
+}

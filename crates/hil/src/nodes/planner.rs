@@ -13,19 +13,18 @@
 //! takes effect at t plus the planning time); a replan takes over where the handed-out
 //! segments end.
 
-use std::cell::RefCell;
-use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_model::{EndEffector, Knot, PartnerModel, Phase, Pose};
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE,
-    ObjectState, PARTNER_INTENT, PartnerIntent, Transport, TransportError,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState,
+    PARTNER_INTENT, PartnerIntent, Transport, TransportError,
 };
 use dcm_planner::{PrimitiveLibrary, SegmentResult, SegmentStatus, SegmentStream};
 use dcm_scenario::{AxisGains, PlanarPose, Scenario};
 use serde::Serialize;
 
+use super::latest;
 use crate::planning::{PlanningError, inputs, prepare_library};
 
 /// What the node did, printed when it stops.
@@ -46,13 +45,6 @@ pub enum PlannerNodeError {
     Transport(#[from] TransportError),
     #[error("no message for {0:?} (is the simulator running?)")]
     Idle(Duration),
-}
-
-#[derive(Default)]
-struct Inbox {
-    state: Option<ObjectState>,
-    intent: Option<PartnerIntent>,
-    stop: Option<HilStop>,
 }
 
 /// The plan being handed out.
@@ -79,19 +71,9 @@ pub fn run(
     horizon: Duration,
     idle: Duration,
 ) -> Result<PlannerCounts, PlannerNodeError> {
-    let inbox: Rc<RefCell<Inbox>> = Rc::default();
-    let sink = Rc::clone(&inbox);
-    lcm.subscribe(OBJECT_STATE, move |m: ObjectState| {
-        sink.borrow_mut().state = Some(m)
-    })?;
-    let sink = Rc::clone(&inbox);
-    lcm.subscribe(PARTNER_INTENT, move |m: PartnerIntent| {
-        sink.borrow_mut().intent = Some(m)
-    })?;
-    let sink = Rc::clone(&inbox);
-    lcm.subscribe(HIL_STOP, move |m: HilStop| {
-        sink.borrow_mut().stop.get_or_insert(m);
-    })?;
+    let states = latest(lcm, OBJECT_STATE)?;
+    let intents = latest(lcm, PARTNER_INTENT)?;
+    let stops = latest(lcm, HIL_STOP)?;
     let mut counts = PlannerCounts::default();
     let mut library: Option<PrimitiveLibrary> = None;
     let mut current: Option<Current> = None;
@@ -106,15 +88,12 @@ pub fn run(
             Err(TransportError::Decode { .. }) => counts.rejected += 1,
             Err(e) => return Err(e.into()),
         }
-        {
-            let mut arrived = inbox.borrow_mut();
-            if let Some(stop) = arrived.stop.take() {
-                counts.stop_reason = stop.reason;
-                return Ok(counts);
-            }
-            state = arrived.state.take().or(state);
-            intent = arrived.intent.take().or(intent);
+        if let Some(stop) = stops.borrow_mut().take() {
+            counts.stop_reason = stop.reason;
+            return Ok(counts);
         }
+        state = states.borrow_mut().take().or(state);
+        intent = intents.borrow_mut().take().or(intent);
         if last_message.elapsed() > idle {
             return Err(PlannerNodeError::Idle(idle));
         }

@@ -11,18 +11,18 @@
 //! posture (or with no partner wrench) until that sender is heard again. `HIL_STOP` ends the
 //! process; a message that does not decode is counted and skipped.
 
-use std::cell::RefCell;
-use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
-    PartnerWrench, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport, TransportError,
+    HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState, PARTNER_WRENCH, ROBOT_COMMAND,
+    ROBOT_STATE, RobotCommand, RobotState, Transport, TransportError,
 };
 use dcm_sim::posture::{default_gains, home_posture};
 use dcm_sim::scene::names;
 use dcm_sim::{JointTarget, RobotController, SimError, World};
 use serde::Serialize;
+
+use super::latest;
 
 /// What the node did, printed when it stops.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -50,14 +50,6 @@ pub enum SimNodeError {
     Idle(Duration),
 }
 
-/// The inputs of one tick as they arrive, newest kept.
-#[derive(Default)]
-struct Inbox {
-    command: Option<RobotCommand>,
-    wrench: Option<PartnerWrench>,
-    stop: Option<HilStop>,
-}
-
 /// Runs the robot of `world` (a scene of [`crate::scene::robot_world`]) in lockstep on `lcm`,
 /// `steps_per_tick` physics steps a tick, until `HIL_STOP`; a tick waits at most `watchdog`
 /// (wall clock) for its command and its wrench, and the node gives up after `idle` (wall clock)
@@ -72,28 +64,10 @@ pub fn run(
     world.set_joint_positions(&home_posture())?;
     let controller = RobotController::new(&world, default_gains)?;
     let joints: Vec<String> = controller.joints().map(str::to_owned).collect();
-    let mut targets: Vec<JointTarget> = joints
-        .iter()
-        .map(|j| {
-            Ok(JointTarget {
-                position: world.joint_position(j)?,
-                ..JointTarget::default()
-            })
-        })
-        .collect::<Result<_, SimError>>()?;
-    let inbox: Rc<RefCell<Inbox>> = Rc::default();
-    let sink = Rc::clone(&inbox);
-    lcm.subscribe(ROBOT_COMMAND, move |m: RobotCommand| {
-        sink.borrow_mut().command = Some(m)
-    })?;
-    let sink = Rc::clone(&inbox);
-    lcm.subscribe(PARTNER_WRENCH, move |m: PartnerWrench| {
-        sink.borrow_mut().wrench = Some(m)
-    })?;
-    let sink = Rc::clone(&inbox);
-    lcm.subscribe(HIL_STOP, move |m: HilStop| {
-        sink.borrow_mut().stop.get_or_insert(m);
-    })?;
+    let mut targets = controller.hold_targets(&world);
+    let commands = latest(lcm, ROBOT_COMMAND)?;
+    let wrenches = latest(lcm, PARTNER_WRENCH)?;
+    let stops = latest(lcm, HIL_STOP)?;
 
     let mut counts = SimCounts::default();
     let mut controls = vec![0.0; joints.len()];
@@ -121,12 +95,11 @@ pub fn run(
                 Err(TransportError::Decode { .. }) => counts.rejected += 1,
                 Err(e) => return Err(e.into()),
             }
-            let mut arrived = inbox.borrow_mut();
-            if let Some(stop) = arrived.stop.take() {
+            if let Some(stop) = stops.borrow_mut().take() {
                 counts.stop_reason = stop.reason;
                 return Ok(counts);
             }
-            if let Some(command) = arrived.command.take() {
+            if let Some(command) = commands.borrow_mut().take() {
                 command_lost = false;
                 last_heard = Instant::now();
                 if command.utime == utime {
@@ -138,7 +111,7 @@ pub fn run(
                     }
                 }
             }
-            if let Some(w) = arrived.wrench.take() {
+            if let Some(w) = wrenches.borrow_mut().take() {
                 wrench_lost = false;
                 last_heard = Instant::now();
                 if w.utime == utime {
@@ -147,7 +120,6 @@ pub fn run(
                     wrench = [w.force_x, w.force_z, w.torque];
                 }
             }
-            drop(arrived);
             let waiting_command = !have_command && !command_lost;
             let waiting_wrench = !have_wrench && !wrench_lost;
             if !waiting_command && !waiting_wrench {
