@@ -33,15 +33,48 @@ fn intent(goal_deg: f64) -> PartnerIntent {
     }
 }
 
-fn at_rest(t_s: f64) -> ObjectState {
+fn state(t_s: f64, pose: [f64; 3]) -> ObjectState {
     ObjectState {
         utime: (t_s * 1e6).round() as i64,
-        x: 0.0,
-        z: 1.13,
-        phi: 0.0,
-        position: [1.36, 0.0, 1.13],
-        quaternion: [1.0, 0.0, 0.0, 0.0],
+        x: pose[0],
+        z: pose[1],
+        phi: pose[2],
+        position: [1.36, pose[0], pose[1]],
+        quaternion: [(0.5 * pose[2]).cos(), (0.5 * pose[2]).sin(), 0.0, 0.0],
         ..ObjectState::default()
+    }
+}
+
+const START: [f64; 3] = [0.0, 1.13, 0.0];
+
+/// Where the plans received so far put the object at `t_s`, as a robot executing them would
+/// move it: the newest plan that has taken over, linearly between its knots, held after its last
+/// one handed out; the start pose before the first plan takes over.
+fn planned_pose(plans: &[DcmPlan], t_s: f64) -> [f64; 3] {
+    let Some(id) = plans
+        .iter()
+        .filter(|s| s.takeover_utime as f64 * 1e-6 <= t_s)
+        .map(|s| s.plan_id)
+        .max()
+    else {
+        return START;
+    };
+    let knots: Vec<(f64, [f64; 3])> = plans
+        .iter()
+        .filter(|s| s.plan_id == id)
+        .flat_map(|s| {
+            let takeover = s.takeover_utime as f64 * 1e-6;
+            s.knots.iter().map(move |k| (takeover + k.t, k.pose))
+        })
+        .collect();
+    let after = knots.partition_point(|(t, _)| *t <= t_s);
+    match (after.checked_sub(1).map(|i| knots[i]), knots.get(after)) {
+        (Some((t0, p0)), Some(&(t1, p1))) if t1 > t0 => {
+            let s = (t_s - t0) / (t1 - t0);
+            [0, 1, 2].map(|i| p0[i] + s * (p1[i] - p0[i]))
+        }
+        (Some((_, p)), _) => p,
+        (None, _) => knots[0].1,
     }
 }
 
@@ -74,15 +107,25 @@ fn check_joined(segments: &[DcmPlan]) {
     }
 }
 
-#[test]
-fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
+/// A planner node on a private URL, this test's transport on it, and what it has published.
+struct Run {
+    _dir: tempfile::TempDir,
+    node: Node,
+    lcm: Transport,
+    plans: Rc<RefCell<Vec<DcmPlan>>>,
+    events: Rc<RefCell<Vec<HilEvent>>>,
+}
+
+/// Starts the planner and tells it the intent and the start state until its first segment
+/// comes (the node subscribes only once it runs).
+fn start_planning() -> Run {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("follower_turn.toml");
     std::fs::write(&path, support::box_scenario("follower_turn", 90.0, PARTNER)).unwrap();
     let path = path.display().to_string();
     let url = private_url();
     let horizon = HORIZON_S.to_string();
-    let mut node = Node::start(&["planner", &path, "--lcm-url", &url, "--horizon-s", &horizon]);
+    let node = Node::start(&["planner", &path, "--lcm-url", &url, "--horizon-s", &horizon]);
     let mut lcm = Transport::open(&url).unwrap();
     let plans: Rc<RefCell<Vec<DcmPlan>>> = Rc::default();
     let events: Rc<RefCell<Vec<HilEvent>>> = Rc::default();
@@ -92,15 +135,32 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
     let sink = Rc::clone(&events);
     lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
         .unwrap();
-
-    // Tell the intent and the state until the first segment comes (the node starts first).
     let deadline = Instant::now() + Duration::from_secs(30);
     while plans.borrow().is_empty() {
         assert!(Instant::now() < deadline, "no plan");
         lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
-        lcm.publish(OBJECT_STATE, &at_rest(0.0)).unwrap();
+        lcm.publish(OBJECT_STATE, &state(0.0, START)).unwrap();
         lcm.handle_timeout(Duration::from_millis(200)).unwrap();
     }
+    Run {
+        _dir: dir,
+        node,
+        lcm,
+        plans,
+        events,
+    }
+}
+
+#[test]
+fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
+    let Run {
+        _dir,
+        mut node,
+        mut lcm,
+        plans,
+        events,
+    } = start_planning();
+    let deadline = Instant::now() + Duration::from_secs(30);
     lcm.publish_bytes("PARTNER_INTENT", &[1, 2, 3]).unwrap();
     // At 0 s nothing beyond the horizon is handed out, however long one waits.
     lcm.handle_timeout(Duration::from_millis(500)).unwrap();
@@ -128,7 +188,8 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
             lcm.publish(PARTNER_INTENT, &intent(0.0)).unwrap();
             replanned_at = Some(plans.borrow().len());
         }
-        lcm.publish(OBJECT_STATE, &at_rest(t)).unwrap();
+        let pose = planned_pose(&plans.borrow(), t);
+        lcm.publish(OBJECT_STATE, &state(t, pose)).unwrap();
         lcm.handle_timeout(Duration::from_millis(50)).unwrap();
         if let Some(s) = plans.borrow().last() {
             assert!(
@@ -180,4 +241,65 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
     assert_eq!(counts["failed_plans"], 0, "{counts}");
     assert_eq!(counts["rejected"], 1, "{counts}");
     assert_eq!(counts["segments"].as_u64().unwrap(), plans.len() as u64);
+}
+
+#[test]
+fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
+    let Run {
+        _dir,
+        mut node,
+        mut lcm,
+        plans,
+        events,
+    } = start_planning();
+    // The object follows the plan for a second, then is 0.3 rad further on than planned.
+    let mut t = 0.0;
+    while t < 1.0 {
+        t += 0.25;
+        let pose = planned_pose(&plans.borrow(), t);
+        lcm.publish(OBJECT_STATE, &state(t, pose)).unwrap();
+        lcm.handle_timeout(Duration::from_millis(50)).unwrap();
+    }
+    assert!(
+        events.borrow().iter().all(|e| e.kind == "plan"),
+        "{:?}",
+        events.borrow()
+    );
+    let mut off = planned_pose(&plans.borrow(), t + 0.25);
+    off[2] += 0.3;
+    t += 0.25;
+    lcm.publish(OBJECT_STATE, &state(t, off)).unwrap();
+    lcm.handle_until(Duration::from_secs(10), || {
+        plans.borrow().iter().any(|s| s.plan_id == 1)
+            && events.borrow().iter().any(|e| e.kind == "replan")
+    })
+    .unwrap();
+    let replan = events.borrow().iter().find(|e| e.kind == "replan").cloned();
+    let replan = replan.expect("a replan when the object left the plan");
+    assert!(replan.message.contains("left the plan"), "{replan:?}");
+    let first = plans
+        .borrow()
+        .iter()
+        .find(|s| s.plan_id == 1)
+        .cloned()
+        .unwrap();
+    assert_eq!(first.segment, 0);
+    assert_eq!(first.from_pose, off, "planned from the measured pose");
+    assert!(
+        first.takeover_utime >= (t * 1e6) as i64,
+        "after the planning time"
+    );
+    for i in 0..3 {
+        assert!((first.knots[0].pose[i] - off[i]).abs() < 1e-9);
+    }
+    lcm.publish(
+        HIL_STOP,
+        &HilStop {
+            utime: (t * 1e6) as i64,
+            reason: "test over".into(),
+        },
+    )
+    .unwrap();
+    let counts = node.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["plans"], 2, "{counts}");
 }

@@ -5,8 +5,10 @@
 //! less than the horizon after the latest object state's time. On an intent that differs from
 //! the one planned for, it replans from the end of the segments handed out (their last knot is
 //! the state the robot will be in when the new plan takes over) and publishes the new plan under
-//! the next plan id. Each plan and replan, with its cause and timings, goes on `HIL_EVENT`; so
-//! does a plan that failed, after which the node waits for the next intent.
+//! the next plan id. When the measured object is farther from the plan handed out than the
+//! scenario's success tolerances, it plans anew from the measured pose. Each plan and replan,
+//! with its cause and timings, goes on `HIL_EVENT`; so does a plan that failed, after which the
+//! node waits for the next intent.
 //!
 //! Times: the first plan takes over at the time of the state it was planned from plus the wall
 //! time planning took until its first segment was ready (a plan computed from the state at t
@@ -15,7 +17,7 @@
 
 use std::time::{Duration, Instant};
 
-use dcm_model::{EndEffector, Knot, PartnerModel, Phase, Pose};
+use dcm_model::{EndEffector, Knot, PartnerModel, Phase, Plan, Pose};
 use dcm_msgs::{
     DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState,
     PARTNER_INTENT, PartnerIntent, Transport, TransportError,
@@ -58,8 +60,28 @@ struct Current {
     /// Segments of this plan handed out, and the plan time where they end (s).
     handed_out: i32,
     end_s: f64,
-    /// The last knot handed out, in plan time.
-    last_knot: Option<Knot>,
+    /// The knots handed out, in plan time.
+    handed: Plan,
+}
+
+impl Current {
+    /// How far the measured object is from where the plan handed out has it at `now`'s time,
+    /// when that is beyond `tolerance` (m per coordinate, rad): the replan's cause.
+    fn deviation(&self, now: &ObjectState, tolerance: (f64, f64)) -> Option<String> {
+        let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
+        if t < 0.0 {
+            return None;
+        }
+        let (planned, _) = self.handed.object_state_at(t)?;
+        let off = [now.x - planned.x, now.z - planned.z, now.phi - planned.phi];
+        let position = off[0].hypot(off[1]);
+        (position > tolerance.0 || off[2].abs() > tolerance.1).then(|| {
+            format!(
+                "the object left the plan by {position:.3} m and {:.1} deg",
+                off[2].to_degrees()
+            )
+        })
+    }
 }
 
 /// Runs the planner for `scenario` (object, planner parameters, success tolerances) on `lcm`
@@ -100,31 +122,50 @@ pub fn run(
         let (Some(now), Some(wanted)) = (state.clone(), intent.clone()) else {
             continue;
         };
-        if planned_for
+        let tolerance = (
+            scenario.success.position_tol_m,
+            scenario.success.orientation_tol,
+        );
+        let cause = if planned_for
             .as_ref()
             .is_none_or(|p| !same_intent(p, &wanted))
         {
+            Some("new partner intent".to_owned())
+        } else {
+            current.as_ref().and_then(|c| c.deviation(&now, tolerance))
+        };
+        if let Some(cause) = cause {
+            let new_intent = planned_for
+                .as_ref()
+                .is_none_or(|p| !same_intent(p, &wanted));
             planned_for = Some(wanted.clone());
             let begun = Instant::now();
-            let planned = match current.take() {
-                Some(previous) => replan(previous, &wanted, next_id),
-                None => first_plan(scenario, &now, &wanted, &mut library, next_id),
+            // A new intent continues from the segments handed out; a plan the object left is
+            // made anew from where the object is.
+            let (planned, fresh) = match current.take() {
+                Some(previous) if new_intent => (replan(previous, &wanted, next_id), false),
+                previous => {
+                    if let Some(p) = previous {
+                        library = Some(p.stream.into_library());
+                    }
+                    let plan = first_plan(scenario, &now, &wanted, &mut library, next_id);
+                    (plan, true)
+                }
             };
             next_id += 1;
             match planned {
                 Ok(mut plan) => {
                     let first = plan.stream.next();
-                    if plan.id == 0 {
-                        // The first plan takes effect after the planning time, from the state
-                        // it was planned from.
+                    if fresh {
+                        // A plan from the measured state takes effect after the planning time.
                         plan.takeover_utime = now.utime + micros(begun.elapsed());
                     }
                     publish_next(lcm, &mut plan, first, now.utime, &mut counts)?;
                     counts.plans += 1;
                     let latency = begun.elapsed().as_secs_f64();
                     let message = format!(
-                        "plan {} toward {:.1} deg (new partner intent): first segment in \
-                         {latency:.3} s, takes over at {:.3} s",
+                        "plan {} toward {:.1} deg ({cause}): first segment in {latency:.3} s, \
+                         takes over at {:.3} s",
                         plan.id,
                         wanted.goal_pose[2].to_degrees(),
                         plan.takeover_utime as f64 * 1e-6
@@ -138,7 +179,7 @@ pub fn run(
                     if let Some(kept) = kept {
                         library = Some(*kept);
                     }
-                    let message = format!("no plan toward the partner's intent: {reason}");
+                    let message = format!("no plan ({cause}): {reason}");
                     lcm.publish(
                         HIL_EVENT,
                         &event(now.utime, "plan_failed", message, f64::NAN),
@@ -198,7 +239,10 @@ fn first_plan(
         ),
         handed_out: 0,
         end_s: 0.0,
-        last_knot: None,
+        handed: Plan {
+            object: inputs.object.description().clone(),
+            knots: Vec::new(),
+        },
     })
 }
 
@@ -220,7 +264,9 @@ fn replan(mut previous: Current, wanted: &PartnerIntent, id: i64) -> Result<Curr
         ));
     }
     let from = previous
-        .last_knot
+        .handed
+        .knots
+        .last()
         .map_or(previous.from, |k| (k.pose, k.velocity));
     Ok(Current {
         stream: previous.stream,
@@ -230,7 +276,10 @@ fn replan(mut previous: Current, wanted: &PartnerIntent, id: i64) -> Result<Curr
         from,
         handed_out: 0,
         end_s: 0.0,
-        last_knot: None,
+        handed: Plan {
+            object: previous.handed.object,
+            knots: Vec::new(),
+        },
     })
 }
 
@@ -290,10 +339,14 @@ fn publish_next(
         .map(|k| knot_message(k, offset))
         .collect();
     plan.end_s += segment.plan.duration();
-    plan.last_knot = segment.plan.knots.last().map(|k| Knot {
-        t: offset + k.t,
-        ..*k
-    });
+    // Segments share their boundary knot: keep it once, so the times stay increasing.
+    let shared = usize::from(!plan.handed.knots.is_empty());
+    plan.handed
+        .knots
+        .extend(segment.plan.knots.iter().skip(shared).map(|k| Knot {
+            t: offset + k.t,
+            ..*k
+        }));
     let primitive = segment.segment.primitive;
     let message = DcmPlan {
         utime,
