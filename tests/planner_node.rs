@@ -289,8 +289,8 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
         first.takeover_utime >= (t * 1e6) as i64,
         "after the planning time"
     );
-    for i in 0..3 {
-        assert!((first.knots[0].pose[i] - off[i]).abs() < 1e-9);
+    for (planned, measured) in first.knots[0].pose.iter().zip(off) {
+        assert!((planned - measured).abs() < 1e-9);
     }
     lcm.publish(
         HIL_STOP,
