@@ -238,7 +238,14 @@ impl<'a> PlanTargets<'a> {
             .plan
             .object_state_at(t)
             .expect("a validated plan has knots");
-        [0, 1].map(|h| self.paths[h].target(self.plan, &self.geometry, t, &pose))
+        self.at_pose(t, &pose)
+    }
+
+    /// Both palm targets at plan time `t` with the object at `pose` instead of its planned
+    /// pose: the planned contacts, fixed in the object's frame, mapped through where the object
+    /// really is (a hand that tracks the measured object keeps to its surface).
+    pub fn at_pose(&self, t: f64, pose: &dcm_model::Pose<f64>) -> [PalmTarget; 2] {
+        [0, 1].map(|h| self.paths[h].target(self.plan, &self.geometry, t, pose))
     }
 }
 

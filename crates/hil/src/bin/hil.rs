@@ -5,8 +5,8 @@
 //! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
 //! exits non-zero when a segment fell back or failed the verifier, or the plan misses the goal.
 //!
-//! `hil node human|planner|sim SCENARIO.toml --lcm-url URL`: run the simulated human, the
-//! planner or the simulator as a process (see `dcm_hil::nodes`).
+//! `hil node human|ik|planner|sim SCENARIO.toml --lcm-url URL`: run the simulated human, the IK,
+//! the planner or the simulator as a process (see `dcm_hil::nodes`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -56,6 +56,19 @@ enum Node {
     /// at 1 Hz; prints its counts as one JSON line when HIL_STOP arrives.
     Human {
         /// The scenario file (TOML, schema v1).
+        scenario: PathBuf,
+        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
+        #[arg(long)]
+        lcm_url: String,
+        /// Stop with an error after this long without any message (s).
+        #[arg(long, default_value_t = 30.0)]
+        idle_timeout_s: f64,
+    },
+    /// The IK: ROBOT_COMMAND for every ROBOT_STATE, holding the posture until a plan takes over,
+    /// then each palm on its planned contact mapped through the measured object pose; prints its
+    /// counts as one JSON line when HIL_STOP arrives.
+    Ik {
+        /// The scenario file (TOML, schema v1): the object the plans are for.
         scenario: PathBuf,
         /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
         #[arg(long)]
@@ -153,6 +166,23 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
             let counts =
                 dcm_hil::nodes::human::run(&mut lcm, &human, idle).context("human node")?;
+            println!("{}", serde_json::to_string(&counts)?);
+            Ok(true)
+        }
+        Node::Ik {
+            scenario,
+            lcm_url,
+            idle_timeout_s,
+        } => {
+            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
+            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
+            let object = dcm_hil::planning::object(&scenario)
+                .with_context(|| format!("the object of {}", scenario.name))?;
+            let robot = dcm_robot::RobotModel::from_urdf_str(dcm_robot::BUNDLED_URDF)?;
+            let ik = dcm_robot::WholeBodyIk::new(&robot, dcm_robot::IkConfig::default())?;
+            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
+            let counts = dcm_hil::nodes::ik::run(&mut lcm, &ik, object.description(), idle)
+                .context("ik node")?;
             println!("{}", serde_json::to_string(&counts)?);
             Ok(true)
         }

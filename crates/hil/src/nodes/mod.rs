@@ -2,6 +2,7 @@
 //! what it subscribes to, what it publishes, and when it stops.
 
 pub mod human;
+pub mod ik;
 pub mod planner;
 pub mod sim;
 

@@ -1,0 +1,188 @@
+//! The IK process as the run starts it (`hil node ik`), with this test in the place of a perfect
+//! robot (its joints go where they are commanded) and of the planner: it holds the posture until
+//! a plan takes over, then brings both palms onto the planned contacts under the box, and when
+//! the measured box moves the palms follow it, not the planned pose.
+
+mod support;
+
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::time::Duration;
+
+use dcm_model::{ObjectDescription, Pose, Shape};
+use dcm_msgs::{
+    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_STOP, HilStop, OBJECT_STATE, ObjectState, ROBOT_COMMAND,
+    ROBOT_STATE, RobotCommand, RobotState, Transport,
+};
+use dcm_robot::{ContactGeometry, IkConfig, PalmTarget, RobotModel, WholeBodyIk};
+use support::{Node, private_url};
+
+const PARTNER: &str = "stiffness = [500.0, 500.0, 15.0]\ndamping = [50.0, 50.0, 1.0]";
+
+fn the_box() -> ObjectDescription {
+    ObjectDescription {
+        shape: Shape::Box {
+            width: 0.63,
+            height: 0.36,
+        },
+        length: 0.96,
+        mass: 10.0,
+        friction: 0.5,
+    }
+}
+
+/// Both hands under the bottom face, 0.15 m either side of the centre (left on +x): their polar
+/// angles in the object frame.
+fn bottom_contacts() -> [f64; 2] {
+    [(-0.18f64).atan2(0.15), (-0.18f64).atan2(-0.15)]
+}
+
+fn object_state(t_s: f64, pose: [f64; 3]) -> ObjectState {
+    ObjectState {
+        utime: (t_s * 1e6).round() as i64,
+        x: pose[0],
+        z: pose[1],
+        phi: pose[2],
+        ..ObjectState::default()
+    }
+}
+
+/// A one-segment plan holding the box at its start with both hands in contact underneath.
+fn holding_plan(takeover_s: f64) -> DcmPlan {
+    let betas = bottom_contacts();
+    let knot = |t: f64| DcmPlanKnot {
+        t,
+        pose: [0.0, 1.13, 0.0],
+        velocity: [0.0; 3],
+        phase: [0, 0],
+        polar: betas.map(|b| [b, 0.15f64.hypot(0.18)]),
+        point: [[0.15, 0.95], [-0.15, 0.95]],
+        force: [[0.0, 24.5], [0.0, 24.5]],
+    };
+    DcmPlan {
+        utime: 0,
+        plan_id: 0,
+        takeover_utime: (takeover_s * 1e6) as i64,
+        segment: 0,
+        last: 1,
+        kind: "Cnt&Cnt".into(),
+        hand: "-".into(),
+        converged: 1,
+        from_pose: [0.0, 1.13, 0.0],
+        num_knots: 2,
+        knots: vec![knot(0.0), knot(10.0)],
+        ..DcmPlan::default()
+    }
+}
+
+/// The palm targets of the planned contacts with the box at `pose` (as the robot crate defines a
+/// contact target).
+fn targets(pose: [f64; 3]) -> [PalmTarget; 2] {
+    let geometry = ContactGeometry::new(
+        &the_box(),
+        ContactGeometry::DEFAULT_OBJECT_X,
+        ContactGeometry::DEFAULT_DEPTH,
+    )
+    .unwrap();
+    bottom_contacts().map(|b| geometry.surface_target(&Pose::from_array(pose), b))
+}
+
+#[test]
+fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box() {
+    let robot = RobotModel::from_urdf_str(dcm_robot::BUNDLED_URDF).unwrap();
+    let ik = WholeBodyIk::new(&robot, IkConfig::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("box.toml");
+    std::fs::write(&path, support::box_scenario("box", 90.0, PARTNER)).unwrap();
+    let path = path.display().to_string();
+    let url = private_url();
+    let mut node = Node::start(&["ik", &path, "--lcm-url", &url]);
+    let mut lcm = Transport::open(&url).unwrap();
+    let commands: Rc<RefCell<Vec<RobotCommand>>> = Rc::default();
+    let sink = Rc::clone(&commands);
+    lcm.subscribe(ROBOT_COMMAND, move |m: RobotCommand| {
+        sink.borrow_mut().push(m)
+    })
+    .unwrap();
+    let names = ik.joint_names().to_vec();
+    let robot_state = |utime: i64, q: &[f64]| RobotState {
+        utime,
+        num_joints: q.len() as i32,
+        num_names: q.len() as i32,
+        joint_names: names.clone(),
+        position: q.to_vec(),
+        velocity: vec![0.0; q.len()],
+        torque: vec![0.0; q.len()],
+        ..RobotState::default()
+    };
+    // One tick: the robot at `q`, the box at `pose`; the command of that tick.
+    let tick = |lcm: &mut Transport, utime: i64, q: &[f64], pose: [f64; 3]| -> RobotCommand {
+        lcm.publish(OBJECT_STATE, &object_state(utime as f64 * 1e-6, pose))
+            .unwrap();
+        for _ in 0..50 {
+            lcm.publish(ROBOT_STATE, &robot_state(utime, q)).unwrap();
+            let answered = lcm
+                .handle_until(Duration::from_millis(100), || {
+                    commands.borrow().iter().any(|c| c.utime == utime)
+                })
+                .unwrap();
+            if answered {
+                break;
+            }
+        }
+        let found = commands.borrow().iter().find(|c| c.utime == utime).cloned();
+        found.expect("a command for every tick")
+    };
+
+    // No plan: the posture is held.
+    let start = [0.0, 1.13, 0.0];
+    let home = ik.home();
+    let hold = tick(&mut lcm, 0, &home, start);
+    assert_eq!((hold.plan_id, &hold.position), (-1, &home));
+
+    // A plan taking over at 0.1 s; the robot goes where it is told, 200 ticks a second.
+    lcm.publish(DCM_PLAN, &holding_plan(0.1)).unwrap();
+    let mut q = home.clone();
+    let mut utime = 0;
+    for _ in 0..600 {
+        utime += 5_000;
+        let command = tick(&mut lcm, utime, &q, start);
+        assert_eq!(command.plan_id, if utime < 100_000 { -1 } else { 0 });
+        q = command.position;
+    }
+    let on_plan = ik.task_errors(&q, &targets(start)).unwrap();
+    for e in on_plan {
+        assert!(
+            e.position < 2e-3 && e.angle < 1f64.to_radians(),
+            "{on_plan:?}"
+        );
+    }
+
+    // The measured box is 3 cm higher and turned 0.05 rad: the palms follow it.
+    let moved = [0.0, 1.16, 0.05];
+    for _ in 0..300 {
+        utime += 5_000;
+        q = tick(&mut lcm, utime, &q, moved).position;
+    }
+    let followed = ik.task_errors(&q, &targets(moved)).unwrap();
+    let left_behind = ik.task_errors(&q, &targets(start)).unwrap();
+    for (e, old) in followed.iter().zip(&left_behind) {
+        assert!(
+            e.position < 2e-3 && e.angle < 1f64.to_radians(),
+            "{followed:?}"
+        );
+        assert!(old.position > 0.02, "{left_behind:?}");
+    }
+
+    lcm.publish(
+        HIL_STOP,
+        &HilStop {
+            utime,
+            reason: "test over".into(),
+        },
+    )
+    .unwrap();
+    let counts = node.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["segments"], 1, "{counts}");
+    assert!(counts["tracking"].as_u64().unwrap() >= 800, "{counts}");
+}
