@@ -12,8 +12,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
-    RobotCommand, RobotState, Transport,
+    HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
+    PartnerWrench, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport,
 };
 use support::{Node, private_url};
 
@@ -75,9 +75,27 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
     lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
         .unwrap();
     let mut human = Node::start(&["human", &scenario, "--lcm-url", &url]);
-    // The human subscribes before the simulator's first tick, which would otherwise wait for
-    // the watchdog.
-    std::thread::sleep(Duration::from_millis(500));
+    // The human must listen before the simulator's first tick, which would otherwise wait for
+    // the watchdog: probe it with a state of no tick (utime -1) until it answers.
+    let probes: Rc<RefCell<u64>> = Rc::default();
+    let sink = Rc::clone(&probes);
+    lcm.subscribe(PARTNER_WRENCH, move |m: PartnerWrench| {
+        *sink.borrow_mut() += u64::from(m.utime == -1)
+    })
+    .unwrap();
+    let probe = ObjectState {
+        utime: -1,
+        z: 1.13,
+        ..ObjectState::default()
+    };
+    let ready = Instant::now() + Duration::from_secs(30);
+    while *probes.borrow() == 0 {
+        assert!(Instant::now() < ready, "the human never answered");
+        lcm.publish(OBJECT_STATE, &probe).unwrap();
+        lcm.handle_timeout(Duration::from_millis(50)).unwrap();
+    }
+    // Answers to probes still on their way.
+    lcm.handle_timeout(Duration::from_millis(100)).unwrap();
     let mut sim = Node::start(&[
         "sim",
         &scenario,
@@ -206,7 +224,7 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
     let human = human.counts_within(Duration::from_secs(5));
     // Every tick's wrench arrived, but perhaps the one of the tick the stop cut short.
     let (answered, applied) = (
-        human["wrenches"].as_u64().unwrap(),
+        human["wrenches"].as_u64().unwrap() - *probes.borrow(),
         counts["wrenches"].as_u64().unwrap(),
     );
     assert!(
