@@ -29,6 +29,10 @@ use serde::Serialize;
 use super::latest;
 use crate::planning::{PlanningError, inputs, prepare_library};
 
+/// How long a plan runs before the object's distance from it can cause a replan (s of
+/// simulated time): one replan per such stretch at most, however far the object stays off.
+const DEVIATION_GRACE_S: f64 = 0.5;
+
 /// What the node did, printed when it stops.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct PlannerCounts {
@@ -69,7 +73,7 @@ impl Current {
     /// when that is beyond `tolerance` (m per coordinate, rad): the replan's cause.
     fn deviation(&self, now: &ObjectState, tolerance: (f64, f64)) -> Option<String> {
         let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
-        if t < 0.0 {
+        if t < DEVIATION_GRACE_S {
             return None;
         }
         let (planned, _) = self.handed.object_state_at(t)?;
@@ -126,18 +130,15 @@ pub fn run(
             scenario.success.position_tol_m,
             scenario.success.orientation_tol,
         );
-        let cause = if planned_for
+        let new_intent = planned_for
             .as_ref()
-            .is_none_or(|p| !same_intent(p, &wanted))
-        {
+            .is_none_or(|p| !same_intent(p, &wanted));
+        let cause = if new_intent {
             Some("new partner intent".to_owned())
         } else {
             current.as_ref().and_then(|c| c.deviation(&now, tolerance))
         };
         if let Some(cause) = cause {
-            let new_intent = planned_for
-                .as_ref()
-                .is_none_or(|p| !same_intent(p, &wanted));
             planned_for = Some(wanted.clone());
             let begun = Instant::now();
             // A new intent continues from the segments handed out; a plan the object left is
@@ -328,8 +329,17 @@ fn publish_next(
     utime: i64,
     counts: &mut PlannerCounts,
 ) -> Result<(), TransportError> {
-    let Some(Ok(segment)) = next else {
-        return Ok(());
+    let segment = match next {
+        None => return Ok(()),
+        Some(Ok(segment)) => segment,
+        Some(Err(e)) => {
+            // The stream has ended: the plan stops at the segments handed out.
+            let message = format!(
+                "plan {} stops after {} segments: {e}",
+                plan.id, plan.handed_out
+            );
+            return lcm.publish(HIL_EVENT, &event(utime, "plan_failed", message, f64::NAN));
+        }
     };
     let offset = plan.end_s;
     let knots: Vec<DcmPlanKnot> = segment
