@@ -2,10 +2,11 @@
 //! wiring of the crates below to LCM, the orchestrator that launches them from a scenario, and the
 //! command line. Only this crate knows processes, channels and scenario files.
 //!
-//! Today it holds the foundation's smoke run (the HIL run replaces it as the parts land), the
-//! simulator's robot scene of a scenario ([`scene`]), the offline planning of a scenario with its
-//! Fig. 16 plot (`hil plan`), and the bilevel and replanning benchmarks (Table II, Figs. 17/18
-//! and 20).
+//! Today it holds the four processes ([`nodes`], `hil node ...`; the simulated human's model in
+//! [`human`]), the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
+//! (which the orchestrated run replaces once it carries the object), the offline planning of a
+//! scenario with its Fig. 16 plot (`hil plan`), and the bilevel and replanning benchmarks
+//! (Table II, Figs. 17/18 and 20). The orchestrator is not there yet.
 
 pub mod human;
 pub mod nodes;
