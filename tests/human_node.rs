@@ -10,7 +10,7 @@ use std::rc::Rc;
 use std::time::Duration;
 
 use dcm_msgs::{
-    HIL_STOP, HilStop, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
+    HilStop, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
     PartnerWrench, Transport,
 };
 use dcm_scenario::Scenario;
@@ -156,14 +156,7 @@ fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
     assert_eq!(told[0].stiffness, [500.0, 500.0, 15.0]);
     assert_eq!(told[0].load_share, scenario.partner.load_share);
 
-    lcm.publish(
-        HIL_STOP,
-        &HilStop {
-            utime: 10_000_000,
-            reason: "test over".into(),
-        },
-    )
-    .unwrap();
+    support::stop(&lcm, 10_000_000);
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["stop_reason"], "test over");
     assert_eq!(counts["rejected"], 2, "{counts}");

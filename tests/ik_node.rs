@@ -9,27 +9,15 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Duration;
 
-use dcm_model::{ObjectDescription, Pose, Shape};
+use dcm_model::Pose;
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_STOP, HilStop, OBJECT_STATE, ObjectState, ROBOT_COMMAND,
-    ROBOT_STATE, RobotCommand, RobotState, Transport,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
+    RobotCommand, RobotState, Transport,
 };
 use dcm_robot::{ContactGeometry, IkConfig, PalmTarget, RobotModel, WholeBodyIk};
 use support::{Node, private_url};
 
 const PARTNER: &str = "stiffness = [500.0, 500.0, 15.0]\ndamping = [50.0, 50.0, 1.0]";
-
-fn the_box() -> ObjectDescription {
-    ObjectDescription {
-        shape: Shape::Box {
-            width: 0.63,
-            height: 0.36,
-        },
-        length: 0.96,
-        mass: 10.0,
-        friction: 0.5,
-    }
-}
 
 /// Both hands under the bottom face, 0.15 m either side of the centre (left on +x): their polar
 /// angles in the object frame.
@@ -79,7 +67,7 @@ fn holding_plan(takeover_s: f64) -> DcmPlan {
 /// contact target).
 fn targets(pose: [f64; 3]) -> [PalmTarget; 2] {
     let geometry = ContactGeometry::new(
-        &the_box(),
+        &dcm_robot::bench::paper_box(),
         ContactGeometry::DEFAULT_OBJECT_X,
         ContactGeometry::DEFAULT_DEPTH,
     )
@@ -174,14 +162,7 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
         assert!(old.position > 0.02, "{left_behind:?}");
     }
 
-    lcm.publish(
-        HIL_STOP,
-        &HilStop {
-            utime,
-            reason: "test over".into(),
-        },
-    )
-    .unwrap();
+    support::stop(&lcm, utime);
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["segments"], 1, "{counts}");
     assert!(counts["tracking"].as_u64().unwrap() >= 800, "{counts}");

@@ -10,8 +10,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState,
-    PARTNER_INTENT, PartnerIntent, Transport,
+    DCM_PLAN, DcmPlan, HIL_EVENT, HilEvent, OBJECT_STATE, ObjectState, PARTNER_INTENT,
+    PartnerIntent, Transport,
 };
 use support::{Node, private_url};
 
@@ -228,14 +228,7 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
     assert_eq!(kinds, ["plan", "replan"], "{:?}", events.borrow());
     assert!(replanned_at.is_some());
 
-    lcm.publish(
-        HIL_STOP,
-        &HilStop {
-            utime: (t * 1e6) as i64,
-            reason: "test over".into(),
-        },
-    )
-    .unwrap();
+    support::stop(&lcm, (t * 1e6) as i64);
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["plans"], 2, "{counts}");
     assert_eq!(counts["failed_plans"], 0, "{counts}");
@@ -292,14 +285,7 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
     for (planned, measured) in first.knots[0].pose.iter().zip(off) {
         assert!((planned - measured).abs() < 1e-9);
     }
-    lcm.publish(
-        HIL_STOP,
-        &HilStop {
-            utime: (t * 1e6) as i64,
-            reason: "test over".into(),
-        },
-    )
-    .unwrap();
+    support::stop(&lcm, (t * 1e6) as i64);
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["plans"], 2, "{counts}");
 }

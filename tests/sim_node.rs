@@ -12,8 +12,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    HIL_EVENT, HIL_STOP, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
-    PartnerWrench, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport,
+    HIL_EVENT, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH, PartnerWrench,
+    ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport,
 };
 use support::{Node, private_url};
 
@@ -94,8 +94,6 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
         lcm.publish(OBJECT_STATE, &probe).unwrap();
         lcm.handle_timeout(Duration::from_millis(50)).unwrap();
     }
-    // Answers to probes still on their way.
-    lcm.handle_timeout(Duration::from_millis(100)).unwrap();
     let mut sim = Node::start(&[
         "sim",
         &scenario,
@@ -204,14 +202,7 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
         assert!((a - b).abs() < 2e-3, "the hold drifted {a} -> {b}");
     }
 
-    lcm.publish(
-        HIL_STOP,
-        &HilStop {
-            utime: held.utime,
-            reason: "test over".into(),
-        },
-    )
-    .unwrap();
+    support::stop(&lcm, held.utime);
     let counts = sim.counts_within(Duration::from_secs(5));
     assert_eq!(counts["stop_reason"], "test over");
     assert_eq!(counts["rejected"], 2, "{counts}");
@@ -222,13 +213,11 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
     );
     assert!(counts["commands"].as_u64().unwrap() >= 600, "{counts}");
     let human = human.counts_within(Duration::from_secs(5));
-    // Every tick's wrench arrived, but perhaps the one of the tick the stop cut short.
-    let (answered, applied) = (
-        human["wrenches"].as_u64().unwrap() - *probes.borrow(),
-        counts["wrenches"].as_u64().unwrap(),
-    );
+    // The human answered every state it heard (the simulator's ticks and this test's probes),
+    // and every tick's wrench reached the simulator (no missed wrench above).
+    assert_eq!(human["wrenches"], human["object_states"], "{human}");
     assert!(
-        answered >= applied && answered <= applied + 1,
+        human["wrenches"].as_u64().unwrap() >= counts["wrenches"].as_u64().unwrap(),
         "{human} {counts}"
     );
 }

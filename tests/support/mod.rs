@@ -4,6 +4,8 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+
+use dcm_msgs::{HIL_STOP, HilStop, Transport};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -85,4 +87,16 @@ impl Drop for Node {
             let _ = child.wait();
         }
     }
+}
+
+/// Asks every node on `lcm` to stop, as the orchestrator would at the end of a run.
+pub fn stop(lcm: &Transport, utime: i64) {
+    lcm.publish(
+        HIL_STOP,
+        &HilStop {
+            utime,
+            reason: "test over".into(),
+        },
+    )
+    .unwrap();
 }

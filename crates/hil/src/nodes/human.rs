@@ -15,7 +15,7 @@ use dcm_msgs::{
 };
 use serde::Serialize;
 
-use super::latest;
+use super::{dispatch, latest};
 use crate::human::SimulatedHuman;
 
 /// How often the intent is repeated while it holds (s of simulated time).
@@ -60,15 +60,12 @@ pub fn run(
     let mut told: Option<(usize, f64)> = None;
     let mut last_message = Instant::now();
     loop {
-        match lcm.handle_timeout(Duration::from_millis(100)) {
-            Ok(true) => last_message = Instant::now(),
-            Ok(false) => {}
-            Err(TransportError::Decode { .. }) => {
-                counts.rejected += 1;
-                last_message = Instant::now();
-            }
-            Err(e) => return Err(e.into()),
-        }
+        dispatch(
+            lcm,
+            Duration::from_millis(100),
+            &mut counts.rejected,
+            &mut last_message,
+        )?;
         let pending: Vec<ObjectState> = states.borrow_mut().drain(..).collect();
         for state in pending {
             counts.object_states += 1;

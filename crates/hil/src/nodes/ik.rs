@@ -24,7 +24,7 @@ use dcm_msgs::{
 use dcm_robot::{ContactGeometry, PlanTargets, RobotError, WholeBodyIk};
 use serde::Serialize;
 
-use super::latest;
+use super::{dispatch, latest};
 
 /// What the node did, printed when it stops.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -85,12 +85,12 @@ pub fn run(
     let mut last_utime: Option<i64> = None;
     let mut last_message = Instant::now();
     loop {
-        match lcm.handle_timeout(Duration::from_millis(10)) {
-            Ok(true) => last_message = Instant::now(),
-            Ok(false) => {}
-            Err(TransportError::Decode { .. }) => counts.rejected += 1,
-            Err(e) => return Err(e.into()),
-        }
+        dispatch(
+            lcm,
+            Duration::from_millis(10),
+            &mut counts.rejected,
+            &mut last_message,
+        )?;
         if let Some(stop) = stops.borrow_mut().take() {
             counts.stop_reason = stop.reason;
             return Ok(counts);

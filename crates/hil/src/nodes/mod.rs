@@ -8,6 +8,7 @@ pub mod sim;
 
 use std::cell::RefCell;
 use std::rc::Rc;
+use std::time::{Duration, Instant};
 
 use dcm_msgs::{Channel, LcmType, Transport, TransportError};
 
@@ -25,4 +26,24 @@ fn latest<M: LcmType + 'static>(
     let sink = Rc::clone(&slot);
     lcm.subscribe(channel, move |m: M| *sink.borrow_mut() = Some(m))?;
     Ok(slot)
+}
+
+/// Dispatches what arrives within `wait`: a message that does not decode as its channel's type
+/// is counted in `rejected` and skipped; `heard` is set to now when anything arrived.
+fn dispatch(
+    lcm: &mut Transport,
+    wait: Duration,
+    rejected: &mut u64,
+    heard: &mut Instant,
+) -> Result<(), TransportError> {
+    match lcm.handle_timeout(wait) {
+        Ok(true) => *heard = Instant::now(),
+        Ok(false) => {}
+        Err(TransportError::Decode { .. }) => {
+            *rejected += 1;
+            *heard = Instant::now();
+        }
+        Err(e) => return Err(e),
+    }
+    Ok(())
 }

@@ -26,7 +26,7 @@ use dcm_planner::{PrimitiveLibrary, SegmentResult, SegmentStatus, SegmentStream}
 use dcm_scenario::{AxisGains, PlanarPose, Scenario};
 use serde::Serialize;
 
-use super::latest;
+use super::{dispatch, latest};
 use crate::planning::{PlanningError, inputs, prepare_library};
 
 /// How long a plan runs before the object's distance from it can cause a replan (s of
@@ -108,12 +108,12 @@ pub fn run(
     let mut next_id = 0;
     let mut last_message = Instant::now();
     loop {
-        match lcm.handle_timeout(Duration::from_millis(10)) {
-            Ok(true) => last_message = Instant::now(),
-            Ok(false) => {}
-            Err(TransportError::Decode { .. }) => counts.rejected += 1,
-            Err(e) => return Err(e.into()),
-        }
+        dispatch(
+            lcm,
+            Duration::from_millis(10),
+            &mut counts.rejected,
+            &mut last_message,
+        )?;
         if let Some(stop) = stops.borrow_mut().take() {
             counts.stop_reason = stop.reason;
             return Ok(counts);

@@ -22,7 +22,7 @@ use dcm_sim::scene::names;
 use dcm_sim::{JointTarget, RobotController, SimError, World};
 use serde::Serialize;
 
-use super::latest;
+use super::{dispatch, latest};
 
 /// What the node did, printed when it stops.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -90,11 +90,15 @@ pub fn run(
         let begun = Instant::now();
         let (mut have_command, mut have_wrench) = (false, false);
         loop {
-            match lcm.handle_timeout(Duration::from_millis(10)) {
-                Ok(_) => {}
-                Err(TransportError::Decode { .. }) => counts.rejected += 1,
-                Err(e) => return Err(e.into()),
-            }
+            // Only a command or a wrench counts against the idle time-out (below), so what
+            // `dispatch` heard is not used.
+            let mut heard = Instant::now();
+            dispatch(
+                lcm,
+                Duration::from_millis(10),
+                &mut counts.rejected,
+                &mut heard,
+            )?;
             if let Some(stop) = stops.borrow_mut().take() {
                 counts.stop_reason = stop.reason;
                 return Ok(counts);
