@@ -53,66 +53,53 @@ enum Command {
 #[derive(Debug, Subcommand)]
 enum Node {
     /// The simulated human: PARTNER_WRENCH for every OBJECT_STATE, PARTNER_INTENT on change and
-    /// at 1 Hz; prints its counts as one JSON line when HIL_STOP arrives.
+    /// at 1 Hz.
     Human {
-        /// The scenario file (TOML, schema v1).
-        scenario: PathBuf,
-        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
-        #[arg(long)]
-        lcm_url: String,
-        /// Stop with an error after this long without any message (s).
-        #[arg(long, default_value_t = 30.0)]
-        idle_timeout_s: f64,
+        #[command(flatten)]
+        common: NodeArgs,
     },
     /// The IK: ROBOT_COMMAND for every ROBOT_STATE, holding the posture until a plan takes over,
-    /// then each palm on its planned contact mapped through the measured object pose; prints its
-    /// counts as one JSON line when HIL_STOP arrives.
+    /// then each palm on its planned contact mapped through the measured object pose.
     Ik {
-        /// The scenario file (TOML, schema v1): the object the plans are for.
-        scenario: PathBuf,
-        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
-        #[arg(long)]
-        lcm_url: String,
-        /// Stop with an error after this long without any message (s).
-        #[arg(long, default_value_t = 30.0)]
-        idle_timeout_s: f64,
+        #[command(flatten)]
+        common: NodeArgs,
     },
     /// The planner: DCM_PLAN segment by segment from the OBJECT_STATE and PARTNER_INTENT it
-    /// receives, a replan on every new intent; prints its counts as one JSON line when HIL_STOP
-    /// arrives.
+    /// receives, a replan on every new intent and when the object leaves the plan.
     Planner {
-        /// The scenario file (TOML, schema v1): the object and the planner's parameters.
-        scenario: PathBuf,
-        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
-        #[arg(long)]
-        lcm_url: String,
+        #[command(flatten)]
+        common: NodeArgs,
         /// Hand out the next segment once the plan handed out ends less than this after the
         /// latest object state (s of simulated time).
         #[arg(long, default_value_t = 2.0)]
         horizon_s: f64,
-        /// Stop with an error after this long without any message (s).
-        #[arg(long, default_value_t = 30.0)]
-        idle_timeout_s: f64,
     },
     /// The simulator: the scenario's robot scene in lockstep, ROBOT_STATE and OBJECT_STATE each
-    /// tick, then that tick's ROBOT_COMMAND and PARTNER_WRENCH applied; prints its counts as one
-    /// JSON line when HIL_STOP arrives.
+    /// tick, then that tick's ROBOT_COMMAND and PARTNER_WRENCH applied. Its idle time-out counts
+    /// only commands and wrenches.
     Sim {
-        /// The scenario file (TOML, schema v1).
-        scenario: PathBuf,
-        /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
-        #[arg(long)]
-        lcm_url: String,
+        #[command(flatten)]
+        common: NodeArgs,
         /// The folder of the robot's MuJoCo files (world.xml and what it includes).
         #[arg(long, default_value = "mjcf")]
         mjcf: PathBuf,
         /// Wall time a tick waits for its command and wrench before the watchdog's fault (s).
         #[arg(long, default_value_t = 2.0)]
         watchdog_s: f64,
-        /// Stop with an error after this long without any command or wrench (s).
-        #[arg(long, default_value_t = 30.0)]
-        idle_timeout_s: f64,
     },
+}
+
+/// What every node takes. Each prints its counts as one JSON line when `HIL_STOP` arrives.
+#[derive(Debug, clap::Args)]
+struct NodeArgs {
+    /// The scenario file (TOML, schema v1).
+    scenario: PathBuf,
+    /// The LCM provider of the run, e.g. udpm://239.255.76.67:7667?ttl=0.
+    #[arg(long)]
+    lcm_url: String,
+    /// Stop with an error after this long without any message (s).
+    #[arg(long, default_value_t = 30.0)]
+    idle_timeout_s: f64,
 }
 
 fn main() -> ExitCode {
@@ -153,73 +140,49 @@ fn seconds(flag: &str, value: f64) -> anyhow::Result<std::time::Duration> {
 
 /// Runs one node until `HIL_STOP`, then prints what it did.
 fn run_node(node: &Node) -> anyhow::Result<bool> {
-    match node {
-        Node::Human {
-            scenario,
-            lcm_url,
-            idle_timeout_s,
-        } => {
-            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
-            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
+    use dcm_hil::nodes;
+    let (Node::Human { common }
+    | Node::Ik { common }
+    | Node::Planner { common, .. }
+    | Node::Sim { common, .. }) = node;
+    let idle = seconds("--idle-timeout-s", common.idle_timeout_s)?;
+    let scenario = dcm_scenario::Scenario::from_file(&common.scenario)?;
+    let mut lcm = dcm_msgs::Transport::open(&common.lcm_url)?;
+    let counts = match node {
+        Node::Human { .. } => {
             let human = dcm_hil::human::SimulatedHuman::new(&scenario)
                 .with_context(|| format!("the partner of {}", scenario.name))?;
-            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
-            let counts =
-                dcm_hil::nodes::human::run(&mut lcm, &human, idle).context("human node")?;
-            println!("{}", serde_json::to_string(&counts)?);
-            Ok(true)
+            let counts = nodes::human::run(&mut lcm, &human, idle).context("human node")?;
+            serde_json::to_string(&counts)?
         }
-        Node::Ik {
-            scenario,
-            lcm_url,
-            idle_timeout_s,
-        } => {
-            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
-            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
+        Node::Ik { .. } => {
             let object = dcm_hil::planning::object(&scenario)
                 .with_context(|| format!("the object of {}", scenario.name))?;
             let robot = dcm_robot::RobotModel::from_urdf_str(dcm_robot::BUNDLED_URDF)?;
             let ik = dcm_robot::WholeBodyIk::new(&robot, dcm_robot::IkConfig::default())?;
-            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
-            let counts = dcm_hil::nodes::ik::run(&mut lcm, &ik, object.description(), idle)
-                .context("ik node")?;
-            println!("{}", serde_json::to_string(&counts)?);
-            Ok(true)
+            let counts =
+                nodes::ik::run(&mut lcm, &ik, object.description(), idle).context("ik node")?;
+            serde_json::to_string(&counts)?
         }
-        Node::Planner {
-            scenario,
-            lcm_url,
-            horizon_s,
-            idle_timeout_s,
-        } => {
+        Node::Planner { horizon_s, .. } => {
             let horizon = seconds("--horizon-s", *horizon_s)?;
-            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
-            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
-            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
-            let counts = dcm_hil::nodes::planner::run(&mut lcm, &scenario, horizon, idle)
-                .context("planner node")?;
-            println!("{}", serde_json::to_string(&counts)?);
-            Ok(true)
+            let counts =
+                nodes::planner::run(&mut lcm, &scenario, horizon, idle).context("planner node")?;
+            serde_json::to_string(&counts)?
         }
         Node::Sim {
-            scenario,
-            lcm_url,
-            mjcf,
-            watchdog_s,
-            idle_timeout_s,
+            mjcf, watchdog_s, ..
         } => {
             let watchdog = seconds("--watchdog-s", *watchdog_s)?;
-            let idle = seconds("--idle-timeout-s", *idle_timeout_s)?;
-            let scenario = dcm_scenario::Scenario::from_file(scenario)?;
             let world = dcm_hil::scene::robot_world(&scenario, mjcf)?;
-            let mut lcm = dcm_msgs::Transport::open(lcm_url)?;
             let steps = scenario.sim.steps_per_control();
-            let counts = dcm_hil::nodes::sim::run(&mut lcm, world, steps, watchdog, idle)
-                .context("sim node")?;
-            println!("{}", serde_json::to_string(&counts)?);
-            Ok(true)
+            let counts =
+                nodes::sim::run(&mut lcm, world, steps, watchdog, idle).context("sim node")?;
+            serde_json::to_string(&counts)?
         }
-    }
+    };
+    println!("{counts}");
+    Ok(true)
 }
 
 /// Runs the smoke scene; `Ok(false)` when it ran but its physics check failed.

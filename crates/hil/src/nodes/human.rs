@@ -6,16 +6,16 @@
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use dcm_model::Pose;
 use dcm_msgs::{
-    HIL_STOP, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
-    PartnerWrench, Transport, TransportError,
+    OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent, PartnerWrench,
+    Transport, TransportError,
 };
 use serde::Serialize;
 
-use super::{dispatch, latest};
+use super::{Heartbeat, Turn};
 use crate::human::SimulatedHuman;
 
 /// How often the intent is repeated while it holds (s of simulated time).
@@ -35,7 +35,7 @@ pub struct HumanCounts {
 
 /// Why the node stopped without a `HIL_STOP`.
 #[derive(Debug, thiserror::Error)]
-pub enum NodeError {
+pub enum HumanNodeError {
     #[error(transparent)]
     Transport(#[from] TransportError),
     #[error("no message for {0:?} (is the simulator running?)")]
@@ -47,25 +47,26 @@ pub fn run(
     lcm: &mut Transport,
     human: &SimulatedHuman,
     idle: Duration,
-) -> Result<HumanCounts, NodeError> {
+) -> Result<HumanCounts, HumanNodeError> {
     // Every state gets its answer: they are queued, not only the newest kept.
     let states: Rc<RefCell<VecDeque<ObjectState>>> = Rc::default();
     let inbox = Rc::clone(&states);
     lcm.subscribe(OBJECT_STATE, move |m: ObjectState| {
         inbox.borrow_mut().push_back(m)
     })?;
-    let stop = latest(lcm, HIL_STOP)?;
+    let mut heartbeat = Heartbeat::new(lcm, idle)?;
     let mut counts = HumanCounts::default();
     // The intention last told and the simulated time it was last published.
     let mut told: Option<(usize, f64)> = None;
-    let mut last_message = Instant::now();
     loop {
-        dispatch(
-            lcm,
-            Duration::from_millis(100),
-            &mut counts.rejected,
-            &mut last_message,
-        )?;
+        match heartbeat.turn(lcm, Duration::from_millis(100), &mut counts.rejected)? {
+            Turn::Go => {}
+            Turn::Stop(reason) => {
+                counts.stop_reason = reason;
+                return Ok(counts);
+            }
+            Turn::Idle => return Err(HumanNodeError::Idle(idle)),
+        }
         let pending: Vec<ObjectState> = states.borrow_mut().drain(..).collect();
         for state in pending {
             counts.object_states += 1;
@@ -90,13 +91,6 @@ pub fn run(
                 },
             )?;
             counts.wrenches += 1;
-        }
-        if let Some(request) = stop.borrow_mut().take() {
-            counts.stop_reason = request.reason;
-            return Ok(counts);
-        }
-        if last_message.elapsed() > idle {
-            return Err(NodeError::Idle(idle));
         }
     }
 }

@@ -14,17 +14,17 @@
 use std::cell::RefCell;
 use std::collections::{BTreeMap, VecDeque};
 use std::rc::Rc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use dcm_model::{EndEffector, Knot, ObjectDescription, Phase, Plan, PolarContact, Pose};
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_STOP, OBJECT_STATE, ROBOT_COMMAND, ROBOT_STATE,
-    RobotCommand, RobotState, Transport, TransportError,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ROBOT_COMMAND, ROBOT_STATE, RobotCommand,
+    RobotState, Transport, TransportError,
 };
 use dcm_robot::{ContactGeometry, PlanTargets, RobotError, WholeBodyIk};
 use serde::Serialize;
 
-use super::{dispatch, latest};
+use super::{Heartbeat, Turn, latest};
 
 /// What the node did, printed when it stops.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -75,7 +75,7 @@ pub fn run(
     let sink = Rc::clone(&segments);
     lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push(m))?;
     let objects = latest(lcm, OBJECT_STATE)?;
-    let stops = latest(lcm, HIL_STOP)?;
+    let mut heartbeat = Heartbeat::new(lcm, idle)?;
     let mut counts = IkCounts::default();
     let mut plans: BTreeMap<i64, PlanParts> = BTreeMap::new();
     let mut object_pose: Option<Pose<f64>> = None;
@@ -83,20 +83,14 @@ pub fn run(
     let mut commanded: Option<Vec<f64>> = None;
     let mut columns: Option<Vec<usize>> = None;
     let mut last_utime: Option<i64> = None;
-    let mut last_message = Instant::now();
     loop {
-        dispatch(
-            lcm,
-            Duration::from_millis(10),
-            &mut counts.rejected,
-            &mut last_message,
-        )?;
-        if let Some(stop) = stops.borrow_mut().take() {
-            counts.stop_reason = stop.reason;
-            return Ok(counts);
-        }
-        if last_message.elapsed() > idle {
-            return Err(IkNodeError::Idle(idle));
+        match heartbeat.turn(lcm, Duration::from_millis(10), &mut counts.rejected)? {
+            Turn::Go => {}
+            Turn::Stop(reason) => {
+                counts.stop_reason = reason;
+                return Ok(counts);
+            }
+            Turn::Idle => return Err(IkNodeError::Idle(idle)),
         }
         if let Some(o) = objects.borrow_mut().take() {
             object_pose = Some(Pose::new(o.x, o.z, o.phi));

@@ -19,14 +19,14 @@ use std::time::{Duration, Instant};
 
 use dcm_model::{EndEffector, Knot, PartnerModel, Phase, Plan, Pose};
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState,
-    PARTNER_INTENT, PartnerIntent, Transport, TransportError,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HilEvent, OBJECT_STATE, ObjectState, PARTNER_INTENT,
+    PartnerIntent, Transport, TransportError,
 };
 use dcm_planner::{PrimitiveLibrary, SegmentResult, SegmentStatus, SegmentStream};
 use dcm_scenario::{AxisGains, PlanarPose, Scenario};
 use serde::Serialize;
 
-use super::{dispatch, latest};
+use super::{Heartbeat, Turn, latest};
 use crate::planning::{PlanningError, inputs, prepare_library};
 
 /// How long a plan runs before the object's distance from it can cause a replan (s of
@@ -99,30 +99,24 @@ pub fn run(
 ) -> Result<PlannerCounts, PlannerNodeError> {
     let states = latest(lcm, OBJECT_STATE)?;
     let intents = latest(lcm, PARTNER_INTENT)?;
-    let stops = latest(lcm, HIL_STOP)?;
+    let mut heartbeat = Heartbeat::new(lcm, idle)?;
     let mut counts = PlannerCounts::default();
     let mut library: Option<PrimitiveLibrary> = None;
     let mut current: Option<Current> = None;
     let mut planned_for: Option<PartnerIntent> = None;
     let (mut state, mut intent): (Option<ObjectState>, Option<PartnerIntent>) = (None, None);
     let mut next_id = 0;
-    let mut last_message = Instant::now();
     loop {
-        dispatch(
-            lcm,
-            Duration::from_millis(10),
-            &mut counts.rejected,
-            &mut last_message,
-        )?;
-        if let Some(stop) = stops.borrow_mut().take() {
-            counts.stop_reason = stop.reason;
-            return Ok(counts);
+        match heartbeat.turn(lcm, Duration::from_millis(10), &mut counts.rejected)? {
+            Turn::Go => {}
+            Turn::Stop(reason) => {
+                counts.stop_reason = reason;
+                return Ok(counts);
+            }
+            Turn::Idle => return Err(PlannerNodeError::Idle(idle)),
         }
         state = states.borrow_mut().take().or(state);
         intent = intents.borrow_mut().take().or(intent);
-        if last_message.elapsed() > idle {
-            return Err(PlannerNodeError::Idle(idle));
-        }
         let (Some(now), Some(wanted)) = (state.clone(), intent.clone()) else {
             continue;
         };

@@ -90,15 +90,8 @@ pub fn run(
         let begun = Instant::now();
         let (mut have_command, mut have_wrench) = (false, false);
         loop {
-            // Only a command or a wrench counts against the idle time-out (below), so what
-            // `dispatch` heard is not used.
-            let mut heard = Instant::now();
-            dispatch(
-                lcm,
-                Duration::from_millis(10),
-                &mut counts.rejected,
-                &mut heard,
-            )?;
+            // Only a command or a wrench counts against the idle time-out (set below).
+            dispatch(lcm, Duration::from_millis(10), &mut counts.rejected)?;
             if let Some(stop) = stops.borrow_mut().take() {
                 counts.stop_reason = stop.reason;
                 return Ok(counts);
