@@ -16,20 +16,6 @@ use dcm_msgs::{
 use dcm_scenario::Scenario;
 use support::{Node, private_url, root};
 
-fn state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
-    ObjectState {
-        utime: (t_s * 1e6).round() as i64,
-        x: pose[0],
-        z: pose[1],
-        phi: pose[2],
-        x_dot: velocity[0],
-        z_dot: velocity[1],
-        phi_dot: velocity[2],
-        position: [1.36, pose[0], pose[1]],
-        quaternion: [1.0, 0.0, 0.0, 0.0],
-    }
-}
-
 /// Eq. (27) with the load share's lift, from the scenario's numbers.
 fn expected(scenario: &Scenario, t_s: f64, s: &ObjectState) -> [f64; 3] {
     let intent = scenario.intent_at(t_s);
@@ -72,7 +58,7 @@ fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
     .unwrap();
 
     // The node subscribes after it starts: repeat the first state until it answers.
-    let first = state(0.0, [0.0, 1.13, 0.0], [0.0; 3]);
+    let first = support::object_state(0.0, [0.0, 1.13, 0.0], [0.0; 3]);
     let mut answered = false;
     for _ in 0..100 {
         lcm.publish(OBJECT_STATE, &first).unwrap();
@@ -102,7 +88,7 @@ fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
     let ticks: Vec<ObjectState> = (1..=100)
         .map(|k| {
             let t = 0.1 * f64::from(k);
-            state(t, [0.02 * t, 1.13 - 0.01 * t, 0.1 * t], [0.02, -0.01, 0.1])
+            support::object_state(t, [0.02 * t, 1.13 - 0.01 * t, 0.1 * t], [0.02, -0.01, 0.1])
         })
         .collect();
     for tick in &ticks {

@@ -11,8 +11,8 @@ use std::time::Duration;
 
 use dcm_model::Pose;
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
-    RobotCommand, RobotState, Transport,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ROBOT_COMMAND, ROBOT_STATE, RobotCommand,
+    RobotState, Transport,
 };
 use dcm_robot::{ContactGeometry, IkConfig, PalmTarget, RobotModel, WholeBodyIk};
 use support::{Node, private_url};
@@ -23,16 +23,6 @@ const PARTNER: &str = "stiffness = [500.0, 500.0, 15.0]\ndamping = [50.0, 50.0, 
 /// angles in the object frame.
 fn bottom_contacts() -> [f64; 2] {
     [(-0.18f64).atan2(0.15), (-0.18f64).atan2(-0.15)]
-}
-
-fn object_state(t_s: f64, pose: [f64; 3]) -> ObjectState {
-    ObjectState {
-        utime: (t_s * 1e6).round() as i64,
-        x: pose[0],
-        z: pose[1],
-        phi: pose[2],
-        ..ObjectState::default()
-    }
 }
 
 /// A one-segment plan holding the box at its start with both hands in contact underneath.
@@ -105,8 +95,11 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
     };
     // One tick: the robot at `q`, the box at `pose`; the command of that tick.
     let tick = |lcm: &mut Transport, utime: i64, q: &[f64], pose: [f64; 3]| -> RobotCommand {
-        lcm.publish(OBJECT_STATE, &object_state(utime as f64 * 1e-6, pose))
-            .unwrap();
+        lcm.publish(
+            OBJECT_STATE,
+            &support::object_state(utime as f64 * 1e-6, pose, [0.0; 3]),
+        )
+        .unwrap();
         for _ in 0..50 {
             lcm.publish(ROBOT_STATE, &robot_state(utime, q)).unwrap();
             let answered = lcm

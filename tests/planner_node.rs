@@ -10,8 +10,7 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, HIL_EVENT, HilEvent, OBJECT_STATE, ObjectState, PARTNER_INTENT,
-    PartnerIntent, Transport,
+    DCM_PLAN, DcmPlan, HIL_EVENT, HilEvent, OBJECT_STATE, PARTNER_INTENT, PartnerIntent, Transport,
 };
 use support::{Node, private_url};
 
@@ -30,18 +29,6 @@ fn intent(goal_deg: f64) -> PartnerIntent {
         stiffness: [500.0, 500.0, 0.0],
         damping: [50.0, 50.0, 1.0],
         load_share: 0.5,
-    }
-}
-
-fn state(t_s: f64, pose: [f64; 3]) -> ObjectState {
-    ObjectState {
-        utime: (t_s * 1e6).round() as i64,
-        x: pose[0],
-        z: pose[1],
-        phi: pose[2],
-        position: [1.36, pose[0], pose[1]],
-        quaternion: [(0.5 * pose[2]).cos(), (0.5 * pose[2]).sin(), 0.0, 0.0],
-        ..ObjectState::default()
     }
 }
 
@@ -139,7 +126,8 @@ fn start_planning() -> Run {
     while plans.borrow().is_empty() {
         assert!(Instant::now() < deadline, "no plan");
         lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
-        lcm.publish(OBJECT_STATE, &state(0.0, START)).unwrap();
+        lcm.publish(OBJECT_STATE, &support::object_state(0.0, START, [0.0; 3]))
+            .unwrap();
         lcm.handle_timeout(Duration::from_millis(200)).unwrap();
     }
     Run {
@@ -189,7 +177,8 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
             replanned_at = Some(plans.borrow().len());
         }
         let pose = planned_pose(&plans.borrow(), t);
-        lcm.publish(OBJECT_STATE, &state(t, pose)).unwrap();
+        lcm.publish(OBJECT_STATE, &support::object_state(t, pose, [0.0; 3]))
+            .unwrap();
         lcm.handle_timeout(Duration::from_millis(50)).unwrap();
         if let Some(s) = plans.borrow().last() {
             assert!(
@@ -250,7 +239,8 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
     while t < 1.0 {
         t += 0.25;
         let pose = planned_pose(&plans.borrow(), t);
-        lcm.publish(OBJECT_STATE, &state(t, pose)).unwrap();
+        lcm.publish(OBJECT_STATE, &support::object_state(t, pose, [0.0; 3]))
+            .unwrap();
         lcm.handle_timeout(Duration::from_millis(50)).unwrap();
     }
     assert!(
@@ -261,7 +251,8 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
     let mut off = planned_pose(&plans.borrow(), t + 0.25);
     off[2] += 0.3;
     t += 0.25;
-    lcm.publish(OBJECT_STATE, &state(t, off)).unwrap();
+    lcm.publish(OBJECT_STATE, &support::object_state(t, off, [0.0; 3]))
+        .unwrap();
     lcm.handle_until(Duration::from_secs(10), || {
         plans.borrow().iter().any(|s| s.plan_id == 1)
             && events.borrow().iter().any(|e| e.kind == "replan")

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use dcm_msgs::{HIL_STOP, HilStop, Transport};
+use dcm_msgs::{HIL_STOP, HilStop, ObjectState, Transport};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -34,6 +34,22 @@ pose = [0.0, 1.13, {goal_deg:?}]
 {partner}
 "#
     )
+}
+
+/// The object state at `t_s` (s) with the planar `pose` and `velocity`, as the simulator
+/// publishes it: the object's centre at world x 1.36 m, turned about world +x only.
+pub fn object_state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
+    ObjectState {
+        utime: (t_s * 1e6).round() as i64,
+        x: pose[0],
+        z: pose[1],
+        phi: pose[2],
+        x_dot: velocity[0],
+        z_dot: velocity[1],
+        phi_dot: velocity[2],
+        position: [1.36, pose[0], pose[1]],
+        quaternion: [(0.5 * pose[2]).cos(), (0.5 * pose[2]).sin(), 0.0, 0.0],
+    }
 }
 
 /// A udpm URL on loopback whose port no other test uses: one the OS hands out as free.
