@@ -1,7 +1,8 @@
 //! The human process as the run starts it (`hil node human`), driven over LCM the way the
-//! simulator drives it: every object state is answered with the wrench of eq. (27) for that
-//! tick, the intent is told at the start, at 1 Hz and when the goal changes, bytes that are no
-//! object state are counted and skipped, and `HIL_STOP` ends the process with its counts.
+//! simulator drives it: every object state is answered with the wrench of that tick (the hold
+//! on the start pose until the robot's first plan takes over, eq. (27) from then on), the intent
+//! is told at the start, at 1 Hz and when the goal changes, bytes that are no object state are
+//! counted and skipped, and `HIL_STOP` ends the process with its counts.
 
 mod support;
 
@@ -9,15 +10,33 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Duration;
 
+use dcm_hil::human::{HOLD_DAMPING, HOLD_STIFFNESS};
 use dcm_msgs::{
-    HilStop, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
-    PartnerWrench, Transport,
+    DCM_PLAN, DcmPlan, HilStop, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH,
+    PartnerIntent, PartnerWrench, Transport,
 };
 use dcm_scenario::Scenario;
 use support::{Node, private_url, root};
 
-/// Eq. (27) with the load share's lift, from the scenario's numbers.
+/// The object's weight as the model has it (N).
+fn weight(scenario: &Scenario) -> f64 {
+    dcm_hil::planning::object(scenario).unwrap().body().weight()
+}
+
+/// When the robot's plan takes over in this test (s).
+const TAKEOVER_S: f64 = 0.5;
+
+/// The hold on the start pose before [`TAKEOVER_S`], then eq. (27) with the load share's lift,
+/// from the scenario's numbers.
 fn expected(scenario: &Scenario, t_s: f64, s: &ObjectState) -> [f64; 3] {
+    if t_s < TAKEOVER_S {
+        let (k, d, y0) = (HOLD_STIFFNESS, HOLD_DAMPING, scenario.start);
+        return [
+            k[0] * (y0.x - s.x) - d[0] * s.x_dot,
+            k[1] * (y0.z - s.z) - d[1] * s.z_dot + weight(scenario),
+            k[2] * (y0.phi - s.phi) - d[2] * s.phi_dot,
+        ];
+    }
     let intent = scenario.intent_at(t_s);
     let (k, d, g) = (intent.stiffness, intent.damping, intent.goal);
     let lift = scenario.partner.load_share * scenario.object.mass * 9.80665;
@@ -71,6 +90,15 @@ fn the_human_answers_every_tick_tells_its_intent_and_stops_on_request() {
         }
     }
     assert!(answered, "the human node never answered");
+    // The robot's first plan, taking over at TAKEOVER_S.
+    lcm.publish(
+        DCM_PLAN,
+        &DcmPlan {
+            takeover_utime: (TAKEOVER_S * 1e6) as i64,
+            ..DcmPlan::default()
+        },
+    )
+    .unwrap();
 
     // Not object states: another type's fingerprint, and bytes that are no message at all.
     lcm.publish(

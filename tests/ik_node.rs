@@ -1,7 +1,9 @@
 //! The IK process as the run starts it (`hil node ik`), with this test in the place of a perfect
 //! robot (its joints go where they are commanded) and of the planner: it holds the posture until
-//! a plan takes over, then brings both palms onto the planned contacts under the box, and when
-//! the measured box moves the palms follow it, not the planned pose.
+//! a plan is heard, grasps the plan's first contacts from clear of the box's end before the plan
+//! takes over, then keeps both palms on the planned contacts under the box, feeding the planned
+//! forces forward; when the measured box moves and the hands do not touch it they go for it,
+//! and when they hold it they keep it on the plan.
 
 mod support;
 
@@ -11,9 +13,10 @@ use std::time::Duration;
 
 use dcm_model::Pose;
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ROBOT_COMMAND, ROBOT_STATE, RobotCommand,
-    RobotState, Transport,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
+    RobotCommand, RobotState, Transport,
 };
+use dcm_robot::tracking::TrackingConfig;
 use dcm_robot::{ContactGeometry, IkConfig, PalmTarget, RobotModel, WholeBodyIk};
 use support::{Node, private_url};
 
@@ -56,14 +59,21 @@ fn holding_plan(takeover_s: f64) -> DcmPlan {
 /// The palm targets of the planned contacts with the box at `pose` (as the robot crate defines a
 /// contact target).
 fn targets(pose: [f64; 3]) -> [PalmTarget; 2] {
-    let geometry = ContactGeometry::new(
+    let geometry = geometry();
+    bottom_contacts().map(|b| geometry.surface_target(&Pose::from_array(pose), b))
+}
+
+fn geometry() -> ContactGeometry {
+    ContactGeometry::new(
         &dcm_robot::bench::paper_box(),
         ContactGeometry::DEFAULT_OBJECT_X,
         ContactGeometry::DEFAULT_DEPTH,
     )
-    .unwrap();
-    bottom_contacts().map(|b| geometry.surface_target(&Pose::from_array(pose), b))
+    .unwrap()
 }
+
+/// When the plan takes over (s): time for the whole grasp from home.
+const TAKEOVER_S: f64 = 4.0;
 
 #[test]
 fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box() {
@@ -93,13 +103,13 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
         torque: vec![0.0; q.len()],
         ..RobotState::default()
     };
-    // One tick: the robot at `q`, the box at `pose`; the command of that tick.
-    let tick = |lcm: &mut Transport, utime: i64, q: &[f64], pose: [f64; 3]| -> RobotCommand {
-        lcm.publish(
-            OBJECT_STATE,
-            &support::object_state(utime as f64 * 1e-6, pose, [0.0; 3]),
-        )
-        .unwrap();
+    // One tick: the robot at `q`, the box in `object`; the command of that tick.
+    let tick = |lcm: &mut Transport, utime: i64, q: &[f64], object: &ObjectState| {
+        let object = ObjectState {
+            utime,
+            ..object.clone()
+        };
+        lcm.publish(OBJECT_STATE, &object).unwrap();
         for _ in 0..50 {
             lcm.publish(ROBOT_STATE, &robot_state(utime, q)).unwrap();
             let answered = lcm
@@ -114,22 +124,47 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
         let found = commands.borrow().iter().find(|c| c.utime == utime).cloned();
         found.expect("a command for every tick")
     };
+    let at = |pose: [f64; 3]| support::object_state(0.0, pose, [0.0; 3]);
 
     // No plan: the posture is held.
     let start = [0.0, 1.13, 0.0];
     let home = ik.home();
-    let hold = tick(&mut lcm, 0, &home, start);
+    let hold = tick(&mut lcm, 0, &home, &at(start));
     assert_eq!((hold.plan_id, &hold.position), (-1, &home));
+    assert!(hold.torque_ff.iter().all(|&t| t == 0.0));
 
-    // A plan taking over at 0.1 s; the robot goes where it is told, 200 ticks a second.
-    lcm.publish(DCM_PLAN, &holding_plan(0.1)).unwrap();
+    // A plan taking over at TAKEOVER_S; the robot goes where it is told, 200 ticks a second.
+    lcm.publish(DCM_PLAN, &holding_plan(TAKEOVER_S)).unwrap();
+    let config = TrackingConfig::default();
     let mut q = home.clone();
     let mut utime = 0;
-    for _ in 0..600 {
+    let aligned_s = TAKEOVER_S - config.grasp_time() - 0.05;
+    while (utime as f64) < (TAKEOVER_S + 1.0) * 1e6 {
         utime += 5_000;
-        let command = tick(&mut lcm, utime, &q, start);
-        assert_eq!(command.plan_id, if utime < 100_000 { -1 } else { 0 });
+        let t = utime as f64 * 1e-6;
+        let command = tick(&mut lcm, utime, &q, &at(start));
+        assert_eq!(
+            command.plan_id, 0,
+            "grasping and tracking the plan at {t} s"
+        );
         q = command.position;
+        if (t - aligned_s).abs() < 2.5e-3 {
+            // Aligned: clear of the box's end, off the surface by the standoff.
+            let palms = ik.palm_poses(&q).unwrap();
+            let clear = geometry().robot_end_x() - config.clearance;
+            for (palm, target) in palms.iter().zip(targets(start)) {
+                assert!((palm.position[0] - clear).abs() < 5e-3, "{palm:?}");
+                let n = target.surface_normal;
+                let off: f64 = (0..3)
+                    .map(|i| n[i] * (palm.position[i] - target.position[i]))
+                    .sum();
+                assert!(
+                    (off - config.standoff).abs() < 5e-3,
+                    "{off} {palm:?} {target:?}"
+                );
+            }
+            assert!(command.torque_ff.iter().all(|&t| t == 0.0), "no force yet");
+        }
     }
     let on_plan = ik.task_errors(&q, &targets(start)).unwrap();
     for e in on_plan {
@@ -138,12 +173,16 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
             "{on_plan:?}"
         );
     }
+    // The planned forces (24.5 N up each, plus the squeeze) are fed forward.
+    let last = commands.borrow().last().cloned().unwrap();
+    assert!(last.torque_ff.iter().any(|t| t.abs() > 1.0), "{last:?}");
 
-    // The measured box is 3 cm higher and turned 0.05 rad: the palms follow it.
+    // The measured box is 3 cm higher and turned 0.05 rad, the hands not touching it: they go
+    // for it, not for the planned pose.
     let moved = [0.0, 1.16, 0.05];
     for _ in 0..300 {
         utime += 5_000;
-        q = tick(&mut lcm, utime, &q, moved).position;
+        q = tick(&mut lcm, utime, &q, &at(moved)).position;
     }
     let followed = ik.task_errors(&q, &targets(moved)).unwrap();
     let left_behind = ik.task_errors(&q, &targets(start)).unwrap();
@@ -155,8 +194,26 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
         assert!(old.position > 0.02, "{left_behind:?}");
     }
 
+    // Now they hold it there (measured contacts): they bring it back onto the plan, along the
+    // surface normal only as far as the normal band lets the palm be inside the planned surface.
+    let mut holding = at(moved);
+    holding.contact_count = [3, 3];
+    for _ in 0..300 {
+        utime += 5_000;
+        q = tick(&mut lcm, utime, &q, &holding).position;
+    }
+    let back = ik.task_errors(&q, &targets(start)).unwrap();
+    let inside = -config.normal_band[0];
+    for e in back {
+        assert!(
+            e.position < inside + 2e-3 && e.angle < 1f64.to_radians(),
+            "{back:?}"
+        );
+    }
+
     support::stop(&lcm, utime);
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["segments"], 1, "{counts}");
-    assert!(counts["tracking"].as_u64().unwrap() >= 800, "{counts}");
+    assert!(counts["grasping"].as_u64().unwrap() >= 790, "{counts}");
+    assert!(counts["tracking"].as_u64().unwrap() >= 790, "{counts}");
 }

@@ -259,14 +259,6 @@ fn plan_refuses_a_directory_as_output_and_names_it() {
 }
 
 #[test]
-fn a_scenario_without_subcommand_still_runs_the_smoke_run() {
-    let out = hil(&[scenario("box_90deg.toml").as_os_str()]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}");
-    assert!(stdout.contains("weight (at rest)"), "{stdout}");
-}
-
-#[test]
 fn plan_carries_the_goal_translation_as_well_as_the_rotation() {
     // scenarios/parallelogram_60deg.toml lifts the object 0.1 m while it turns 60 deg; the
     // outer level plans orientation only, so the lift must come from the inner level.

@@ -103,16 +103,19 @@ struct Run {
     events: Rc<RefCell<Vec<HilEvent>>>,
 }
 
-/// Starts the planner and tells it the intent and the start state until its first segment
-/// comes (the node subscribes only once it runs).
-fn start_planning() -> Run {
+/// Starts the planner with `flags` (besides the horizon) and tells
+/// it the intent and the start state until its first segment comes (the node subscribes only
+/// once it runs).
+fn start_planning_with(flags: &[&str]) -> Run {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("follower_turn.toml");
     std::fs::write(&path, support::box_scenario("follower_turn", 90.0, PARTNER)).unwrap();
     let path = path.display().to_string();
     let url = private_url();
     let horizon = HORIZON_S.to_string();
-    let node = Node::start(&["planner", &path, "--lcm-url", &url, "--horizon-s", &horizon]);
+    let mut args = vec!["planner", &path, "--lcm-url", &url, "--horizon-s", &horizon];
+    args.extend_from_slice(flags);
+    let node = Node::start(&args);
     let mut lcm = Transport::open(&url).unwrap();
     let plans: Rc<RefCell<Vec<DcmPlan>>> = Rc::default();
     let events: Rc<RefCell<Vec<HilEvent>>> = Rc::default();
@@ -137,6 +140,26 @@ fn start_planning() -> Run {
         plans,
         events,
     }
+}
+
+fn start_planning() -> Run {
+    start_planning_with(&["--grasp-s", "0"])
+}
+
+#[test]
+fn the_first_plan_takes_over_after_the_latency_and_the_grasp() {
+    let Run {
+        _dir,
+        mut node,
+        lcm,
+        plans,
+        ..
+    } = start_planning_with(&["--grasp-s", "2.5", "--latency", "fixed:40"]);
+    let first = plans.borrow()[0].clone();
+    assert_eq!(first.takeover_utime, 2_540_000, "{first:?}");
+    support::stop(&lcm, 0);
+    let counts = node.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["plans"], 1, "{counts}");
 }
 
 #[test]
@@ -214,7 +237,15 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
     );
     assert!(new.iter().all(|s| s.intent_goal[2] == 0.0));
     let kinds: Vec<String> = events.borrow().iter().map(|e| e.kind.clone()).collect();
-    assert_eq!(kinds, ["plan", "replan"], "{:?}", events.borrow());
+    assert_eq!(
+        kinds,
+        ["plan", "planning", "replan"],
+        "{:?}",
+        events.borrow()
+    );
+    // The replan was announced with its take-over, where the simulator is to wait for it.
+    let announced = events.borrow()[1].value;
+    assert!((announced - new[0].takeover_utime as f64 * 1e-6).abs() < 1e-6);
     assert!(replanned_at.is_some());
 
     support::stop(&lcm, (t * 1e6) as i64);

@@ -12,8 +12,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    HIL_EVENT, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH, PartnerWrench,
-    ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport,
+    DCM_PLAN, DcmPlan, HIL_EVENT, HilEvent, HilStop, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
+    PartnerWrench, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport,
 };
 use support::{Node, private_url};
 
@@ -94,6 +94,9 @@ fn the_simulator_steps_in_lockstep_with_the_human_and_the_commands() {
         lcm.publish(OBJECT_STATE, &probe).unwrap();
         lcm.handle_timeout(Duration::from_millis(50)).unwrap();
     }
+    // A plan that has taken over from the start: the human acts by eq. (27), not holding the
+    // box for a grasp.
+    lcm.publish(DCM_PLAN, &DcmPlan::default()).unwrap();
     let mut sim = Node::start(&[
         "sim",
         &scenario,

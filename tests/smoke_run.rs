@@ -1,4 +1,4 @@
-//! End to end: the `hil` binary, as a user runs it, on every shipped scenario and on a bad file.
+//! The foundation's smoke run, `hil smoke SCENARIO`, on every shipped scenario and on a bad file.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -9,6 +9,7 @@ fn scenarios_dir() -> PathBuf {
 
 fn hil(scenario: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_hil"))
+        .arg("smoke")
         .arg(scenario)
         .output()
         .expect("hil runs")

@@ -37,7 +37,8 @@ pose = [0.0, 1.13, {goal_deg:?}]
 }
 
 /// The object state at `t_s` (s) with the planar `pose` and `velocity`, as the simulator
-/// publishes it: the object's centre at world x 1.36 m, turned about world +x only.
+/// publishes it: the object's centre at world x 1.36 m, turned about world +x only, no hand
+/// touching it.
 pub fn object_state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
     ObjectState {
         utime: (t_s * 1e6).round() as i64,
@@ -49,6 +50,9 @@ pub fn object_state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState
         phi_dot: velocity[2],
         position: [1.36, pose[0], pose[1]],
         quaternion: [(0.5 * pose[2]).cos(), (0.5 * pose[2]).sin(), 0.0, 0.0],
+        contact_count: [0; 2],
+        contact_force: [[0.0; 2]; 2],
+        contact_point: [[pose[0], pose[1]]; 2],
     }
 }
 
@@ -76,16 +80,7 @@ impl Node {
 
     /// Waits up to `timeout` for the process to exit and returns what it printed.
     pub fn output_within(&mut self, timeout: Duration) -> Output {
-        let mut child = self.0.take().expect("the node runs");
-        let deadline = Instant::now() + timeout;
-        while child.try_wait().unwrap().is_none() {
-            if Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("the node did not stop within {timeout:?}");
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        child.wait_with_output().unwrap()
+        output_within(self.0.take().expect("the node runs"), timeout)
     }
 
     /// The counts the node printed as its last line, once it exited successfully.
@@ -94,6 +89,20 @@ impl Node {
         assert!(output.status.success(), "{output:?}");
         serde_json::from_slice(&output.stdout).expect("one JSON line of counts")
     }
+}
+
+/// Waits up to `timeout` for `child` to exit and returns what it printed; kills it and fails
+/// the test when it does not.
+pub fn output_within(mut child: Child, timeout: Duration) -> Output {
+    let deadline = Instant::now() + timeout;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the process did not stop within {timeout:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
 }
 
 impl Drop for Node {

@@ -22,10 +22,18 @@ struct Intention {
     acting: PartnerModel,
 }
 
+/// How the partner holds the object still while the robot grasps it (before the robot's first
+/// plan takes over): a stiff grip on the start pose that also carries the object's weight.
+/// ASSUMPTION: stiff enough that the palms closing on the object move it by millimetres,
+/// damped near critically for the box's 10 kg and 0.44 kg m^2.
+pub const HOLD_STIFFNESS: [f64; 3] = [5e3, 5e3, 500.0];
+pub const HOLD_DAMPING: [f64; 3] = [300.0, 300.0, 30.0];
+
 /// The partner of a scenario over its whole run.
 #[derive(Debug, Clone)]
 pub struct SimulatedHuman {
     body: RigidBody,
+    start: Pose<f64>,
     /// Ordered by `since_s`, the first from 0.
     intentions: Vec<Intention>,
 }
@@ -57,7 +65,24 @@ impl SimulatedHuman {
                 })
             })
             .collect::<Result<Vec<_>, ModelError>>()?;
-        Ok(Self { body, intentions })
+        Ok(Self {
+            body,
+            start: Pose::new(scenario.start.x, scenario.start.z, scenario.start.phi),
+            intentions,
+        })
+    }
+
+    /// The wrench with which the partner holds the object at its start pose while the robot
+    /// grasps it: `K_h (y_0 - y) - D_h ydot` plus the object's weight.
+    pub fn hold(&self, pose: &Pose<f64>, velocity: &Velocity<f64>) -> Wrench<f64> {
+        let (y0, y, v) = (self.start.to_array(), pose.to_array(), velocity.to_array());
+        let w: [f64; 3] =
+            std::array::from_fn(|i| HOLD_STIFFNESS[i] * (y0[i] - y[i]) - HOLD_DAMPING[i] * v[i]);
+        Wrench {
+            fx: w[0],
+            fz: w[1] + self.body.weight(),
+            tau: w[2],
+        }
     }
 
     /// Which intention holds at simulated time `t_s` (its index changes exactly when the

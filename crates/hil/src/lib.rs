@@ -2,17 +2,22 @@
 //! wiring of the crates below to LCM, the orchestrator that launches them from a scenario, and the
 //! command line. Only this crate knows processes, channels and scenario files.
 //!
-//! Today it holds the four processes ([`nodes`], `hil node ...`; the simulated human's model in
-//! [`human`]), the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
-//! (which the orchestrated run replaces once it carries the object), the offline planning of a
-//! scenario with its Fig. 16 plot (`hil plan`), and the bilevel and replanning benchmarks
-//! (Table II, Figs. 17/18 and 20). The orchestrator is not there yet.
+//! It holds the four processes ([`nodes`], `hil node ...`; the simulated human's model in
+//! [`human`], the plans' messages in [`plan_message`]), the orchestrator that runs them
+//! ([`orchestrator`], `hil SCENARIO`) with what it makes of the run ([`monitor`], [`run_plot`]),
+//! the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
+//! (`hil smoke`), the offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the
+//! bilevel and replanning benchmarks (Table II, Figs. 17/18 and 20).
 
 pub mod human;
+pub mod monitor;
 pub mod nodes;
+pub mod orchestrator;
+pub mod plan_message;
 pub mod planning;
 pub mod plot;
 pub mod replan_bench;
+pub mod run_plot;
 pub mod scene;
 pub mod smoke;
 pub mod table2;

@@ -169,6 +169,7 @@ pub fn planner_config(
         swing_phase_max: p.swing_phase_max_s,
         ..config.settings
     };
+
     // The scenario bounds each phase; a segment's total (eq. 15) keeps the planner's shorter
     // calibrated bound unless the phases allow less: 12 intervals over the phases' full 7 s are
     // too coarse for the partner's spring (see `dcm_planner::stream::CONTACT_SEGMENT_TIME`).
@@ -282,6 +283,36 @@ pub fn start_contacts(
         .ok_or(PlanningError::NoStart {
             phi_deg: task.start_phi.to_degrees(),
         })
+}
+
+/// A chooser of start contacts for a plan made while the hands hold the object at the polar
+/// angles `held` (`[left, right]`, object frame): the discrete contacts nearest them if the
+/// outer level plans from there, else those of [`start_contacts`].
+pub fn held_start_contacts(
+    held: [f64; 2],
+) -> impl FnOnce(
+    &RigidObject,
+    &PartnerModel,
+    &PlannerConfig,
+    &DyadicTask,
+) -> Result<[usize; 2], PlanningError> {
+    move |object, partner, config, task| {
+        let set = ContactSet::for_shape(
+            &object.description().shape,
+            object.outline(),
+            config.search.contacts_per_hand,
+        )?;
+        let pair = held.map(|beta| set.nearest(beta.rem_euclid(TAU)));
+        let from_held = DyadicTask {
+            start_contacts: pair,
+            ..*task
+        };
+        if has_path(object, partner, config, &from_held) {
+            Ok(pair)
+        } else {
+            start_contacts(object, partner, config, task)
+        }
+    }
 }
 
 /// All planner inputs for `scenario`: start and goal orientations from its poses, the start

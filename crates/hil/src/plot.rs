@@ -20,8 +20,8 @@ const RIGHT: f64 = 230.0;
 const TOP: f64 = 50.0;
 const BOTTOM: f64 = 70.0;
 /// Colours: left hand, right hand, optimized, outer level, fallback, goal.
-const LEFT_HAND: &str = "#4e79a7";
-const RIGHT_HAND: &str = "#f28e2b";
+pub(crate) const LEFT_HAND: &str = "#4e79a7";
+pub(crate) const RIGHT_HAND: &str = "#f28e2b";
 const OPTIMIZED: &str = "#2ca02c";
 const OUTER: &str = "#1f4fb4";
 const FALLBACK: &str = "#d62728";
@@ -90,7 +90,7 @@ pub fn outer_path_points(run: &PlanRun) -> Vec<[f64; 2]> {
 }
 
 /// Round tick spacing for `range` with about five ticks.
-fn tick_step(range: f64) -> f64 {
+pub(crate) fn tick_step(range: f64) -> f64 {
     let raw = (range / 5.0).max(1e-9);
     let magnitude = 10f64.powf(raw.log10().floor());
     let unit = [1.0, 2.0, 5.0, 10.0]
@@ -275,7 +275,7 @@ fn axes(s: &mut String, frame: &Frame, phi_step: f64) -> fmt::Result {
     )
 }
 
-fn tick_label(v: f64) -> String {
+pub(crate) fn tick_label(v: f64) -> String {
     let rounded = (v * 1000.0).round() / 1000.0;
     if rounded == 0.0 {
         "0".into()

@@ -58,7 +58,12 @@ impl ContactGeometry {
 
     /// World x of every contact: `x_obj - L/2 + d`.
     pub fn contact_x(&self) -> f64 {
-        self.object_x - 0.5 * self.object.description().length + self.depth
+        self.robot_end_x() + self.depth
+    }
+
+    /// World x of the object's end nearest the robot: `x_obj - L/2`.
+    pub fn robot_end_x(&self) -> f64 {
+        self.object_x - 0.5 * self.object.description().length
     }
 
     /// The world point of a task-plane point at the contact depth.

@@ -361,6 +361,34 @@ impl WholeBodyIk {
         ])
     }
 
+    /// Joint efforts that make each palm push with a world force: `tau = sum_h J_h(p_h)^T f_h`,
+    /// with `J_h(p)` the linear Jacobian of the point `p_h` fixed to hand `h`'s palm (so a force
+    /// off the palm frame also gives its moment, `J_lin^T f + J_ang^T ((p - o_palm) x f)`).
+    /// `pushes[h]` is `Some((p_h, f_h))` (world point in m, force in N the hand exerts on what it
+    /// touches) or `None` for a hand that pushes on nothing. One value per independent joint of
+    /// the full configuration `q`, zero outside the IK joints (the hands' posture joints).
+    pub fn contact_torques(
+        &self,
+        q: &[f64],
+        pushes: [Option<([f64; 3], [f64; 3])>; 2],
+    ) -> Result<Vec<f64>, RobotError> {
+        let x: [f64; VARIABLES] = self.variables_of(q)?.into();
+        let mut tau = vec![0.0; q.len()];
+        let mut jac = PalmJacobian::zeros();
+        for (h, push) in pushes.iter().enumerate() {
+            let Some((point, force)) = push else { continue };
+            let frame = self.chains[h].pose_and_jacobian(&x, &mut jac);
+            let f = Vector3::from(*force);
+            let moment = (Vector3::from(*point) - frame.translation).cross(&f);
+            let joint = jac.fixed_rows::<3>(0).transpose() * f
+                + jac.fixed_rows::<3>(3).transpose() * moment;
+            for v in 0..VARIABLES {
+                tau[self.var_to_q[v]] += joint[v];
+            }
+        }
+        Ok(tau)
+    }
+
     /// The remaining error of each hand at configuration `q`.
     pub fn task_errors(
         &self,

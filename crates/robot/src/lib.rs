@@ -11,8 +11,10 @@ use thiserror::Error;
 
 pub mod bench;
 pub mod contact;
+pub mod grasp;
 pub mod ik;
 mod kinematics;
+pub mod tracking;
 pub mod trajectory;
 pub mod workspace;
 

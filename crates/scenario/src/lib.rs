@@ -78,7 +78,7 @@ impl Default for PlannerParams {
 }
 
 impl Default for SimParams {
-    /// 1 kHz physics, 200 Hz control, lockstep, LCM over local multicast.
+    /// 1 kHz physics, 200 Hz control, lockstep, an LCM URL of the run's own.
     fn default() -> Self {
         Self {
             timestep_s: defaults::TIMESTEP_S,
@@ -86,7 +86,7 @@ impl Default for SimParams {
             pacing: Pacing::Lockstep,
             realtime_factor: defaults::REALTIME_FACTOR,
             time_limit_s: defaults::TIME_LIMIT_S,
-            lcm_url: defaults::LCM_URL.to_owned(),
+            lcm_url: None,
         }
     }
 }

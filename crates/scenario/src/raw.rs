@@ -20,7 +20,6 @@ pub(crate) mod defaults {
     pub const CONTROL_RATE_HZ: f64 = 200.0;
     pub const REALTIME_FACTOR: f64 = 1.0;
     pub const TIME_LIMIT_S: f64 = 120.0;
-    pub const LCM_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
     pub const ORIENTATION_TOL_DEG: f64 = 5.0;
     pub const POSITION_TOL_M: f64 = 0.05;
     pub const DROP_HEIGHT_M: f64 = 0.2;
@@ -139,7 +138,7 @@ pub(crate) struct RawSim {
     pub pacing: Pacing,
     pub realtime_factor: f64,
     pub time_limit_s: f64,
-    pub lcm_url: String,
+    pub lcm_url: Option<String>,
 }
 
 impl Default for RawSim {
@@ -150,7 +149,7 @@ impl Default for RawSim {
             pacing: Pacing::Lockstep,
             realtime_factor: defaults::REALTIME_FACTOR,
             time_limit_s: defaults::TIME_LIMIT_S,
-            lcm_url: defaults::LCM_URL.to_owned(),
+            lcm_url: None,
         }
     }
 }

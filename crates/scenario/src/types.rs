@@ -142,8 +142,9 @@ pub struct SimParams {
     pub realtime_factor: f64,
     /// Simulated time after which the run is stopped (s).
     pub time_limit_s: f64,
-    /// LCM provider URL (udpm://, memq:// or file://).
-    pub lcm_url: String,
+    /// LCM provider URL (udpm://, memq:// or file://) the file asks for; `None`: each run
+    /// picks one of its own.
+    pub lcm_url: Option<String>,
 }
 
 impl SimParams {

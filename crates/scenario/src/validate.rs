@@ -376,18 +376,17 @@ impl Checker<'_> {
                 ),
             ));
         }
-        let url_key = "sim.lcm_url";
-        let Some(scheme) = LCM_SCHEMES.iter().find(|s| raw.lcm_url.starts_with(*s)) else {
-            return Err(self.invalid(
-                url_key,
-                format!(
-                    "must start with udpm://, memq:// or file://, got \"{}\"",
-                    raw.lcm_url
-                ),
-            ));
-        };
-        if *scheme == "file://" && raw.lcm_url.len() == scheme.len() {
-            return Err(self.invalid(url_key, "file:// needs a log file path"));
+        if let Some(url) = &raw.lcm_url {
+            let url_key = "sim.lcm_url";
+            let Some(scheme) = LCM_SCHEMES.iter().find(|s| url.starts_with(*s)) else {
+                return Err(self.invalid(
+                    url_key,
+                    format!("must start with udpm://, memq:// or file://, got \"{url}\""),
+                ));
+            };
+            if *scheme == "file://" && url.len() == scheme.len() {
+                return Err(self.invalid(url_key, "file:// needs a log file path"));
+            }
         }
         Ok(SimParams {
             timestep_s,

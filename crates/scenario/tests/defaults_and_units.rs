@@ -39,7 +39,7 @@ fn missing_sections_take_the_papers_defaults() {
     assert_eq!(s.sim.pacing, Pacing::Lockstep);
     assert_eq!(s.sim.realtime_factor, 1.0);
     assert_eq!(s.sim.time_limit_s, 120.0);
-    assert_eq!(s.sim.lcm_url, "udpm://239.255.76.67:7667?ttl=0");
+    assert_eq!(s.sim.lcm_url, None);
     assert_eq!(s.success.orientation_tol, 5f64.to_radians());
     assert_eq!(s.success.position_tol_m, 0.05);
     assert_eq!(s.success.drop_height_m, 0.2);

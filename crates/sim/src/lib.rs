@@ -18,4 +18,4 @@ pub use control::{Drive, JointGains, JointTarget, RobotController};
 pub use error::SimError;
 pub use scene::{ObjectBody, ObjectSolid, object_on_floor_scene, robot_scene};
 pub use urdf_compile::{FT_SITES, FtSite, UrdfCompileError, compile_urdf_to_mjcf};
-pub use world::{Contact, ContactReading, World};
+pub use world::{Contact, ContactReading, PlanarContact, World};

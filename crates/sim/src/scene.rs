@@ -43,6 +43,9 @@ pub mod names {
     pub const HINGE_X: &str = "object_phi";
     /// The wrist force and torque sensors of `mjcf/robot.xml`, `(force, torque)`, left then
     /// right.
+    /// The name prefix of every body of each side of the robot, left then right: that arm's
+    /// links and its hand (`mjcf/robot.xml`).
+    pub const SIDE_PREFIXES: [&str; 2] = ["left_", "right_"];
     pub const WRIST_SENSORS: [(&str, &str); 2] = [
         ("left_wrist_force", "left_wrist_torque"),
         ("right_wrist_force", "right_wrist_torque"),

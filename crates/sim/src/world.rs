@@ -52,6 +52,17 @@ pub struct Contact {
     pub normal_force: f64,
 }
 
+/// Contacts summed in the task plane (see [`World::contacts_by_prefix`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanarContact {
+    /// Number of contact points.
+    pub count: usize,
+    /// Net force on the body, (world y, world z) (N).
+    pub force: [f64; 2],
+    /// Normal-force-weighted mean point, (world y, world z) (m).
+    pub point: Option<[f64; 2]>,
+}
+
 impl World {
     /// Loads a scene from MJCF (or URDF) text; `origin` names it in errors.
     pub fn from_xml_str(xml: &str, origin: &str) -> Result<Self, SimError> {
@@ -274,6 +285,52 @@ impl World {
             }
         }
         Ok(names)
+    }
+
+    /// The contacts between `body` and the bodies whose names start with each of `prefixes`
+    /// (e.g. one robot arm's links and hand), summed per prefix in the task plane (world y, z):
+    /// how many there are, the net force they exert on `body`, and the normal-force-weighted
+    /// mean of their points (`None` while they touch it with less than 1e-6 N).
+    pub fn contacts_by_prefix<const N: usize>(
+        &self,
+        body: &str,
+        prefixes: [&str; N],
+    ) -> Result<[PlanarContact; N], SimError> {
+        let id = self.body_id(body)?;
+        let geom_body = self.model.geom_bodyid();
+        let mut sums = [PlanarContact::default(); N];
+        let mut weights = [[0.0; 3]; N];
+        for (k, c) in self.data.contact().iter().enumerate() {
+            let (b1, b2) = (
+                geom_body[c.geom[0] as usize] as usize,
+                geom_body[c.geom[1] as usize] as usize,
+            );
+            // MuJoCo's force acts from geom[0] on geom[1]; on `body` it is +f when body is second.
+            let (other, sign) = match (b1 == id, b2 == id) {
+                (false, true) => (b1, 1.0),
+                (true, false) => (b2, -1.0),
+                _ => continue,
+            };
+            let name = self.body_name(other);
+            let Some(slot) = prefixes.iter().position(|p| name.starts_with(p)) else {
+                continue;
+            };
+            let f = self.data.contact_force(k);
+            let fr = c.frame;
+            let world = |i: usize| f[0] * fr[i] + f[1] * fr[3 + i] + f[2] * fr[6 + i];
+            let sum = &mut sums[slot];
+            sum.count += 1;
+            sum.force[0] += sign * world(1);
+            sum.force[1] += sign * world(2);
+            let w = f[0].max(0.0);
+            weights[slot][0] += w * c.pos[1];
+            weights[slot][1] += w * c.pos[2];
+            weights[slot][2] += w;
+        }
+        for (sum, [y, z, w]) in sums.iter_mut().zip(weights) {
+            sum.point = (w > 1e-6).then(|| [y / w, z / w]);
+        }
+        Ok(sums)
     }
 
     /// Every active contact with its bodies and its force from `mj_contactForce`.

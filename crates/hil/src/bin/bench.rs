@@ -2,7 +2,9 @@
 //! table (Table I), `bench ik [--json]` the whole-body IK figures, `bench bilevel [--json]` the
 //! bilevel table (Table II, see `dcm_hil::table2`), `bench replan [--json]` the replanning times
 //! after a goal change (see `dcm_hil::replan_bench`), `bench sim [--json]` one MuJoCo step of
-//! the robot scene in contact (see `dcm_sim::bench`). Run with `--release`.
+//! the robot scene in contact (see `dcm_sim::bench`), `bench hil [--json]` the real-time factor
+//! and tick round trip of the run through all processes (see `dcm_hil::orchestrator`). Run with
+//! `--release`.
 
 use clap::{Parser, Subcommand};
 use dcm_holm::benchmark::{benchmark_primitive, measure};
@@ -66,6 +68,16 @@ enum Command {
         #[arg(long, default_value_t = 5000)]
         steps: usize,
     },
+    /// The hardware-in-the-loop run of box_90deg through all processes in lockstep (the `hil`
+    /// binary beside this one): real-time factor and one tick's round trip.
+    Hil {
+        /// Print the JSON object (the table form prints the same keys, one a line).
+        #[arg(long)]
+        json: bool,
+        /// The scenario run.
+        #[arg(long, default_value = "scenarios/box_90deg.toml")]
+        scenario: std::path::PathBuf,
+    },
     /// Replanning after a goal change: box 150 -> -55 deg, cylinder 90 -> 180 deg.
     Replan {
         /// Print a JSON array instead of a table.
@@ -76,7 +88,10 @@ enum Command {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let command = Cli::parse().command;
-    if !matches!(command, Command::Ik { .. } | Command::Sim { .. }) {
+    if !matches!(
+        command,
+        Command::Ik { .. } | Command::Sim { .. } | Command::Hil { .. }
+    ) {
         report_kkt_solver();
     }
     match command {
@@ -95,7 +110,57 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         } => bilevel(json, tasks, verbose, leader, step_deg),
         Command::Sim { json, scene, steps } => sim(json, &scene, steps),
         Command::Replan { json } => replan(json),
+        Command::Hil { json, scenario } => hil(json, &scenario),
     }
+}
+
+/// What `bench hil` reports of one run.
+#[derive(serde::Serialize)]
+struct HilBench {
+    scenario: String,
+    ended: String,
+    sim_time_s: f64,
+    wall_time_s: f64,
+    realtime_factor: f64,
+    tick_us_median: Option<f64>,
+    ticks: u64,
+}
+
+fn hil(json: bool, path: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
+    let scenario = dcm_scenario::Scenario::from_file(path)?;
+    let exe = std::env::current_exe()?.with_file_name("hil");
+    if !exe.exists() {
+        return Err(format!(
+            "{} is not built (cargo build --release --bins)",
+            exe.display()
+        )
+        .into());
+    }
+    let options = dcm_hil::orchestrator::RunOptions {
+        scenario_path: path.to_owned(),
+        out_dir: std::path::Path::new("target/hil/bench").join(&scenario.name),
+        lcm_url: None,
+        latency: dcm_hil::nodes::planner::Latency::Measured,
+        grasp_s: dcm_hil::nodes::planner::GRASP_S,
+        mjcf: "mjcf".into(),
+        exe,
+        progress: false,
+    };
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let report = dcm_hil::orchestrator::run(&scenario, &options, interrupted)?;
+    let ticks = report.messages.get("OBJECT_STATE").copied().unwrap_or(0);
+    print_report(
+        json,
+        &HilBench {
+            scenario: report.scenario,
+            ended: report.ended,
+            sim_time_s: report.sim_time_s,
+            wall_time_s: report.wall_time_s,
+            realtime_factor: report.realtime_factor,
+            tick_us_median: report.tick_us_median,
+            ticks,
+        },
+    )
 }
 
 /// World x of the box's face toward the robot in `mjcf/scene.xml` (m): centre 1.36 m, half

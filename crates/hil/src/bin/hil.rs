@@ -1,5 +1,11 @@
-//! `hil SCENARIO.toml`: run a scenario. Today this is the foundation's smoke run (see
-//! `dcm_hil::smoke`); it exits non-zero when the physics check fails.
+//! `hil SCENARIO.toml [--out DIR] [--lcm-url URL] [--latency measured|zero|fixed:MS]`: the
+//! hardware-in-the-loop run (see `dcm_hil::orchestrator`); writes `report.json` into `--out`
+//! (default `target/hil/<scenario name>/`) and exits 0 only when the object reached the goal
+//! without a drop, 2 when the run ended otherwise (dropped, time limit, fault, interrupted), 1 on
+//! an error (a bad scenario: before any process starts).
+//!
+//! `hil smoke SCENARIO.toml`: the foundation's smoke run (see `dcm_hil::smoke`); exits non-zero
+//! when its physics check fails.
 //!
 //! `hil plan SCENARIO.toml [--json FILE] [--plot FILE.svg]`: plan the scenario with the bilevel
 //! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
@@ -30,6 +36,24 @@ struct Args {
     /// The scenario file (TOML, schema v1), e.g. scenarios/box_90deg.toml.
     #[arg(required = true)]
     scenario: Option<PathBuf>,
+    /// Where report.json and the processes' output go [default: target/hil/SCENARIO_NAME].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The LCM provider of the run [default: the scenario's sim.lcm_url, else a udpm URL on
+    /// loopback of the run's own].
+    #[arg(long)]
+    lcm_url: Option<String>,
+    /// How planning time delays a plan made from the measured state: measured, zero or
+    /// fixed:MS.
+    #[arg(long, default_value = "measured")]
+    latency: dcm_hil::nodes::planner::Latency,
+    /// Simulated time the robot gets to grasp the object, the partner holding it still, before
+    /// the first plan takes over (s).
+    #[arg(long, default_value_t = dcm_hil::nodes::planner::GRASP_S)]
+    grasp_s: f64,
+    /// The folder of the robot's MuJoCo files (world.xml and what it includes).
+    #[arg(long, default_value = "mjcf")]
+    mjcf: PathBuf,
 }
 
 #[derive(Debug, Subcommand)]
@@ -37,6 +61,11 @@ enum Command {
     /// Run one process of the hardware-in-the-loop system (what the run launches).
     #[command(subcommand)]
     Node(Node),
+    /// The foundation's smoke run: the scenario's object dropped onto the floor of its scene.
+    Smoke {
+        /// The scenario file (TOML, schema v1).
+        scenario: PathBuf,
+    },
     /// Plan the scenario offline with the bilevel planner (outer A*, inner HOLM segments).
     Plan {
         /// The scenario file (TOML, schema v1).
@@ -73,6 +102,20 @@ enum Node {
         /// latest object state (s of simulated time).
         #[arg(long, default_value_t = 2.0)]
         horizon_s: f64,
+        /// How planning time delays a plan made from the measured state: measured (the wall
+        /// time it took), zero, or fixed:MS.
+        #[arg(long, default_value = "measured")]
+        latency: dcm_hil::nodes::planner::Latency,
+        /// Simulated time the robot gets to grasp the object before the first plan takes over
+        /// (s).
+        #[arg(long, default_value_t = dcm_hil::nodes::planner::GRASP_S)]
+        grasp_s: f64,
+        /// Plan anew from the measured state when the object is this far from the plan (m).
+        #[arg(long, default_value_t = dcm_hil::nodes::planner::DEVIATION_M)]
+        replan_off_m: f64,
+        /// The same in orientation (deg).
+        #[arg(long, default_value_t = dcm_hil::nodes::planner::DEVIATION_DEG)]
+        replan_off_deg: f64,
     },
     /// The simulator: the scenario's robot scene in lockstep, ROBOT_STATE and OBJECT_STATE each
     /// tick, then that tick's ROBOT_COMMAND and PARTNER_WRENCH applied. Its idle time-out counts
@@ -108,6 +151,12 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let args = Args::parse();
+    // A run that went to its end without reaching the goal exits 2; an error exits 1.
+    let not_reached = if args.command.is_none() {
+        ExitCode::from(2)
+    } else {
+        ExitCode::FAILURE
+    };
     let outcome = match (&args.command, &args.scenario) {
         (
             Some(Command::Plan {
@@ -118,12 +167,13 @@ fn main() -> ExitCode {
             _,
         ) => plan(scenario, json.as_deref(), plot.as_deref()),
         (Some(Command::Node(node)), _) => run_node(node),
-        (None, Some(scenario)) => smoke(scenario),
+        (Some(Command::Smoke { scenario }), _) => smoke(scenario),
+        (None, Some(scenario)) => run(scenario, &args),
         (None, None) => Err(anyhow::anyhow!("no scenario file given")),
     };
     match outcome {
         Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::FAILURE,
+        Ok(false) => not_reached,
         // One line, with its causes, as a user wants to read it (no backtrace).
         Err(err) => {
             eprintln!("error: {err:#}");
@@ -164,10 +214,22 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
                 nodes::ik::run(&mut lcm, &ik, object.description(), idle).context("ik node")?;
             serde_json::to_string(&counts)?
         }
-        Node::Planner { horizon_s, .. } => {
-            let horizon = seconds("--horizon-s", *horizon_s)?;
+        Node::Planner {
+            horizon_s,
+            latency,
+            grasp_s,
+            replan_off_m,
+            replan_off_deg,
+            ..
+        } => {
+            let timing = nodes::planner::Timing {
+                horizon: seconds("--horizon-s", *horizon_s)?,
+                latency: *latency,
+                grasp: seconds("--grasp-s", *grasp_s)?,
+                deviation: (*replan_off_m, replan_off_deg.to_radians()),
+            };
             let counts =
-                nodes::planner::run(&mut lcm, &scenario, horizon, idle).context("planner node")?;
+                nodes::planner::run(&mut lcm, &scenario, timing, idle).context("planner node")?;
             serde_json::to_string(&counts)?
         }
         Node::Sim {
@@ -176,13 +238,64 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             let watchdog = seconds("--watchdog-s", *watchdog_s)?;
             let world = dcm_hil::scene::robot_world(&scenario, mjcf)?;
             let steps = scenario.sim.steps_per_control();
-            let counts =
-                nodes::sim::run(&mut lcm, world, steps, watchdog, idle).context("sim node")?;
+            let clock = match scenario.sim.pacing {
+                dcm_scenario::Pacing::Lockstep => nodes::sim::Clock::Lockstep,
+                dcm_scenario::Pacing::Realtime => {
+                    nodes::sim::Clock::Realtime(scenario.sim.realtime_factor)
+                }
+            };
+            let counts = nodes::sim::run(&mut lcm, world, steps, clock, watchdog, idle)
+                .context("sim node")?;
             serde_json::to_string(&counts)?
         }
     };
     println!("{counts}");
     Ok(true)
+}
+
+/// The hardware-in-the-loop run; `Ok(false)` when it ran but did not reach the goal without a
+/// drop. A bad scenario is an error before any process starts.
+fn run(path: &Path, args: &Args) -> anyhow::Result<bool> {
+    use std::io::IsTerminal;
+    let scenario = dcm_scenario::Scenario::from_file(path)?;
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = std::sync::Arc::clone(&interrupted);
+    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+    let options = dcm_hil::orchestrator::RunOptions {
+        scenario_path: path.to_owned(),
+        out_dir: args
+            .out
+            .clone()
+            .unwrap_or_else(|| Path::new("target/hil").join(&scenario.name)),
+        lcm_url: args.lcm_url.clone(),
+        latency: args.latency,
+        grasp_s: args.grasp_s,
+        mjcf: args.mjcf.clone(),
+        exe: std::env::current_exe().context("finding the hil executable")?,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let report = dcm_hil::orchestrator::run(&scenario, &options, interrupted)
+        .with_context(|| format!("running {}", path.display()))?;
+    println!(
+        "{}: {} after {:.2} s simulated ({:.2} s wall, {:.1}x real time); final pose x {:.3} m, \
+         z {:.3} m, phi {:.1} deg (goal {:.1} deg); {} regrasp(s), {} replan(s), {} fault(s); \
+         report in {}",
+        report.scenario,
+        report.ended,
+        report.sim_time_s,
+        report.wall_time_s,
+        report.realtime_factor,
+        report.final_pose[0],
+        report.final_pose[1],
+        report.final_pose[2],
+        report.goal_pose[2],
+        report.regrasps,
+        report.replans.len(),
+        report.faults.len(),
+        options.out_dir.join("report.json").display()
+    );
+    Ok(report.reached && !report.dropped)
 }
 
 /// Runs the smoke scene; `Ok(false)` when it ran but its physics check failed.

@@ -1,7 +1,10 @@
 //! The human process: answers every `OBJECT_STATE` with the `PARTNER_WRENCH` of the same tick
 //! (the same `utime`, so a lockstep simulator can wait for it), and publishes `PARTNER_INTENT`
-//! with the first state, whenever the intention changes and at 1 Hz of simulated time. Stops on
-//! `HIL_STOP`; a message that does not decode is counted and skipped.
+//! with the first state, whenever the intention changes and at 1 Hz of simulated time. Until
+//! the robot's first plan takes over (the take-over time of the first `DCM_PLAN` heard) the
+//! human holds the object still at its start pose ([`SimulatedHuman::hold`]) while the robot
+//! grasps it; from then on it acts by eq. (27). Stops on `HIL_STOP`; a message that does not
+//! decode is counted and skipped.
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -10,12 +13,12 @@ use std::time::Duration;
 
 use dcm_model::Pose;
 use dcm_msgs::{
-    OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent, PartnerWrench,
-    Transport, TransportError,
+    DCM_PLAN, OBJECT_STATE, ObjectState, PARTNER_INTENT, PARTNER_WRENCH, PartnerIntent,
+    PartnerWrench, Transport, TransportError,
 };
 use serde::Serialize;
 
-use super::{Heartbeat, Turn};
+use super::{Heartbeat, Turn, latest};
 use crate::human::SimulatedHuman;
 
 /// How often the intent is repeated while it holds (s of simulated time).
@@ -27,6 +30,8 @@ pub struct HumanCounts {
     pub object_states: u64,
     pub wrenches: u64,
     pub intents: u64,
+    /// Wrenches that held the object still for the robot's grasp.
+    pub holds: u64,
     /// Messages on a subscribed channel that did not decode as its type.
     pub rejected: u64,
     /// Why the node stopped: the `HIL_STOP` reason.
@@ -54,8 +59,11 @@ pub fn run(
     lcm.subscribe(OBJECT_STATE, move |m: ObjectState| {
         inbox.borrow_mut().push_back(m)
     })?;
+    let plans = latest(lcm, DCM_PLAN)?;
     let mut heartbeat = Heartbeat::new(lcm, idle)?;
     let mut counts = HumanCounts::default();
+    // When the robot's first plan takes over (µs of simulated time), once a plan is heard.
+    let mut takeover: Option<i64> = None;
     // The intention last told and the simulated time it was last published.
     let mut told: Option<(usize, f64)> = None;
     loop {
@@ -66,6 +74,9 @@ pub fn run(
                 return Ok(counts);
             }
             Turn::Idle => return Err(HumanNodeError::Idle(idle)),
+        }
+        if let Some(plan) = plans.borrow_mut().take() {
+            takeover.get_or_insert(plan.takeover_utime);
         }
         let pending: Vec<ObjectState> = states.borrow_mut().drain(..).collect();
         for state in pending {
@@ -80,7 +91,13 @@ pub fn run(
             }
             let pose = Pose::new(state.x, state.z, state.phi);
             let velocity = Pose::new(state.x_dot, state.z_dot, state.phi_dot);
-            let lambda = human.wrench(t_s, &pose, &velocity);
+            let holding = takeover.is_none_or(|at| state.utime < at);
+            let lambda = if holding {
+                counts.holds += 1;
+                human.hold(&pose, &velocity)
+            } else {
+                human.wrench(t_s, &pose, &velocity)
+            };
             lcm.publish(
                 PARTNER_WRENCH,
                 &PartnerWrench {

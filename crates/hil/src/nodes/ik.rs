@@ -1,36 +1,37 @@
-//! The IK process: answers every `ROBOT_STATE` with the `ROBOT_COMMAND` of the same tick. While
-//! no plan has taken over it holds the posture the robot had when it was first heard. Once the
-//! newest `DCM_PLAN` whose take-over time has come is active, each hand tracks the plan's palm
-//! target at the tick's plan time: the planned contact, fixed in the object's frame, mapped
-//! through the *measured* object pose of the latest `OBJECT_STATE` ([`PlanTargets::at_pose`]),
-//! solved by the whole-body IK one velocity-limited step from the last command
-//! ([`WholeBodyIk::track`]). A plan's segments join as they arrive; past its last knot the last
+//! The IK process: answers every `ROBOT_STATE` with the `ROBOT_COMMAND` of the same tick: joint
+//! set-points, joint velocities and feed-forward efforts from the tracking law
+//! ([`dcm_robot::tracking`]) on the newest `DCM_PLAN` whose take-over time has come, with the
+//! measured joints and the latest `OBJECT_STATE` (pose, velocity, each hand's measured
+//! contact). Before the first plan takes over, the hands grasp its first contacts (the law's
+//! plan time is then negative); before any plan is heard, the IK holds the posture the robot had
+//! when it was first heard. A plan's segments join as they arrive; past its last knot the last
 //! targets hold.
-//!
-//! Not yet: the planned contact forces fed forward through the hand Jacobians and the correction
-//! from the object's pose error (the command's `torque_ff` is zero), so a hand in contact pushes
-//! only through the joint impedance's position error.
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, VecDeque};
 use std::rc::Rc;
 use std::time::Duration;
 
-use dcm_model::{EndEffector, Knot, ObjectDescription, Phase, Plan, PolarContact, Pose};
+use dcm_model::{ModelError, ObjectDescription, Plan, Pose, RigidObject};
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ROBOT_COMMAND, ROBOT_STATE, RobotCommand,
+    DCM_PLAN, DcmPlan, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE, RobotCommand,
     RobotState, Transport, TransportError,
 };
-use dcm_robot::{ContactGeometry, PlanTargets, RobotError, WholeBodyIk};
+use dcm_robot::grasp::ObjectInertia;
+use dcm_robot::tracking::{MeasuredContact, ObjectMeasurement, PlanTracker, TrackingConfig};
+use dcm_robot::{ContactGeometry, RobotError, WholeBodyIk};
 use serde::Serialize;
 
 use super::{Heartbeat, Turn, latest};
+use crate::plan_message;
 
 /// What the node did, printed when it stops.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct IkCounts {
     pub ticks: u64,
-    /// Ticks that tracked a plan (the rest held the posture).
+    /// Ticks that grasped the first plan's contacts before it took over.
+    pub grasping: u64,
+    /// Ticks that tracked a plan (the rest grasped or held the posture).
     pub tracking: u64,
     /// Tracking ticks whose targets were out of reach or drove a joint to its limit.
     pub out_of_reach: u64,
@@ -46,16 +47,18 @@ pub enum IkNodeError {
     Transport(#[from] TransportError),
     #[error(transparent)]
     Robot(#[from] RobotError),
+    #[error("the plans' object: {0}")]
+    Object(#[from] ModelError),
     #[error("ROBOT_STATE names no joint {0}, which the IK drives")]
     UnknownJoint(String),
     #[error("no message for {0:?} (is the simulator running?)")]
     Idle(Duration),
 }
 
-/// The knots of one plan received so far, in plan time.
+/// One plan as far as it has been received, in plan time.
 struct PlanParts {
     takeover_utime: i64,
-    knots: Vec<Knot>,
+    plan: Plan,
 }
 
 /// Runs the IK for `object` (the plans' object) on `lcm` until `HIL_STOP`; gives up after
@@ -75,11 +78,16 @@ pub fn run(
     let sink = Rc::clone(&segments);
     lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push(m))?;
     let objects = latest(lcm, OBJECT_STATE)?;
+    let body = *RigidObject::new(object.clone())?.body();
+    let inertia = ObjectInertia {
+        mass: body.mass,
+        inertia: body.inertia,
+    };
     let mut heartbeat = Heartbeat::new(lcm, idle)?;
     let mut counts = IkCounts::default();
     let mut plans: BTreeMap<i64, PlanParts> = BTreeMap::new();
-    let mut object_pose: Option<Pose<f64>> = None;
-    // The IK's configuration last commanded, and where each of its joints is in ROBOT_STATE.
+    let mut measured_object: Option<ObjectMeasurement> = None;
+    // The set-points last commanded, and where each IK joint is in ROBOT_STATE.
     let mut commanded: Option<Vec<f64>> = None;
     let mut columns: Option<Vec<usize>> = None;
     let mut last_utime: Option<i64> = None;
@@ -93,19 +101,23 @@ pub fn run(
             Turn::Idle => return Err(IkNodeError::Idle(idle)),
         }
         if let Some(o) = objects.borrow_mut().take() {
-            object_pose = Some(Pose::new(o.x, o.z, o.phi));
+            measured_object = Some(measurement(&o));
         }
         for segment in segments.borrow_mut().drain(..) {
             counts.segments += 1;
-            let parts = plans.entry(segment.plan_id).or_insert(PlanParts {
+            let parts = plans.entry(segment.plan_id).or_insert_with(|| PlanParts {
                 takeover_utime: segment.takeover_utime,
-                knots: Vec::new(),
+                plan: Plan {
+                    object: object.clone(),
+                    knots: Vec::new(),
+                },
             });
             // Segments share their boundary knot: keep it once.
-            let shared = usize::from(!parts.knots.is_empty());
+            let shared = usize::from(!parts.plan.knots.is_empty());
             parts
+                .plan
                 .knots
-                .extend(segment.knots.iter().skip(shared).map(knot));
+                .extend(segment.knots.iter().skip(shared).map(plan_message::knot));
         }
         let pending: Vec<RobotState> = states.borrow_mut().drain(..).collect();
         for state in pending {
@@ -118,46 +130,63 @@ pub fn run(
             let previous = commanded.get_or_insert_with(|| measured.clone());
             let dt = last_utime.map_or(0.005, |u| ((state.utime - u) as f64 * 1e-6).max(1e-4));
             last_utime = Some(state.utime);
-            let active = plans
-                .iter()
+            let n = state.position.len();
+            let mut command = RobotCommand {
+                utime: state.utime,
+                plan_id: -1,
+                num_joints: n as i32,
+                position: state.position.clone(),
+                velocity: vec![0.0; n],
+                torque_ff: vec![0.0; n],
+            };
+            // The newest plan that has taken over; before any has, the first one (the grasp).
+            let usable = || plans.iter().filter(|(_, p)| p.plan.knots.len() >= 2);
+            let active = usable()
                 .rev()
-                .find(|(_, p)| p.takeover_utime <= state.utime && p.knots.len() >= 2);
-            let mut plan_id = -1;
-            if let (Some((&id, parts)), Some(pose)) = (active, object_pose) {
-                let plan = Plan {
-                    object: object.clone(),
-                    knots: parts.knots.clone(),
-                };
-                let t = (state.utime - parts.takeover_utime) as f64 * 1e-6;
-                let targets = PlanTargets::new(
-                    &plan,
+                .find(|(_, p)| p.takeover_utime <= state.utime)
+                .or_else(|| usable().next());
+            if let (Some((&id, parts)), Some(object)) = (active, measured_object.as_ref()) {
+                let tracker = PlanTracker::new(
+                    ik,
+                    &parts.plan,
                     ContactGeometry::DEFAULT_OBJECT_X,
                     ContactGeometry::DEFAULT_DEPTH,
-                )?
-                .at_pose(t, &pose);
-                let solution = ik.track(previous, &targets, dt)?;
-                counts.tracking += 1;
-                counts.out_of_reach += u64::from(solution.out_of_reach);
-                *previous = solution.q;
-                plan_id = id;
+                    inertia,
+                    TrackingConfig::default(),
+                )?;
+                let t = (state.utime - parts.takeover_utime) as f64 * 1e-6;
+                let step = tracker.step(t, previous, &measured, object, dt)?;
+                if t < 0.0 {
+                    counts.grasping += 1;
+                } else {
+                    counts.tracking += 1;
+                }
+                counts.out_of_reach += u64::from(step.out_of_reach);
+                for (k, &c) in columns.iter().enumerate() {
+                    command.velocity[c] = step.qdot[k];
+                    command.torque_ff[c] = step.tau[k];
+                }
+                *previous = step.q;
+                command.plan_id = id;
             }
-            let mut position = state.position.clone();
             for (&c, &value) in columns.iter().zip(previous.iter()) {
-                position[c] = value;
+                command.position[c] = value;
             }
-            let n = position.len();
-            lcm.publish(
-                ROBOT_COMMAND,
-                &RobotCommand {
-                    utime: state.utime,
-                    plan_id,
-                    num_joints: n as i32,
-                    position,
-                    velocity: vec![0.0; n],
-                    torque_ff: vec![0.0; n],
-                },
-            )?;
+            lcm.publish(ROBOT_COMMAND, &command)?;
         }
+    }
+}
+
+/// The object as the tracking law takes it from `OBJECT_STATE`.
+fn measurement(o: &ObjectState) -> ObjectMeasurement {
+    ObjectMeasurement {
+        pose: Pose::new(o.x, o.z, o.phi),
+        velocity: Pose::new(o.x_dot, o.z_dot, o.phi_dot),
+        contacts: [0, 1].map(|h| {
+            (o.contact_count[h] > 0).then_some(MeasuredContact {
+                point: o.contact_point[h],
+            })
+        }),
     }
 }
 
@@ -173,24 +202,4 @@ fn joint_columns(ik: &WholeBodyIk, state: &RobotState) -> Result<Vec<usize>, IkN
                 .ok_or_else(|| IkNodeError::UnknownJoint(name.clone()))
         })
         .collect()
-}
-
-fn knot(k: &DcmPlanKnot) -> Knot {
-    let hand = |h: usize| EndEffector {
-        phase: match k.phase[h] {
-            0 => Phase::Contact,
-            1 => Phase::Swing,
-            _ => Phase::PreContact,
-        },
-        contact: PolarContact::new(k.polar[h][0], k.polar[h][1]),
-        point: k.point[h],
-        force: k.force[h],
-    };
-    Knot {
-        t: k.t,
-        pose: Pose::from_array(k.pose),
-        velocity: Pose::from_array(k.velocity),
-        left: hand(0),
-        right: hand(1),
-    }
 }

@@ -6,18 +6,23 @@
 //! the one planned for, it replans from the end of the segments handed out (their last knot is
 //! the state the robot will be in when the new plan takes over) and publishes the new plan under
 //! the next plan id. When the measured object is farther from the plan handed out than the
-//! scenario's success tolerances, it plans anew from the measured pose. Each plan and replan,
+//! deviation bounds ([`Timing::deviation`]), or a plan has ended with the object outside the
+//! scenario's `[success]` tolerances of its goal, it plans anew from the measured pose, with
+//! the hands' start contacts where the plan has them ([`held_start_contacts`]). Each plan and replan,
 //! with its cause and timings, goes on `HIL_EVENT`; so does a plan that failed, after which the
-//! node waits for the next intent.
+//! node tries again from the measured state every second of simulated time (or at once on a
+//! new intent).
 //!
-//! Times: the first plan takes over at the time of the state it was planned from plus the wall
-//! time planning took until its first segment was ready (a plan computed from the state at t
-//! takes effect at t plus the planning time); a replan takes over where the handed-out
-//! segments end.
+//! Times: a plan made from the measured state takes over at the time of that state plus the
+//! planning latency ([`Latency`]: by default the wall time planning took until its first segment
+//! was ready, so a plan computed from the state at t takes effect at t plus the planning time);
+//! the very first plan also waits the grasp time, while the robot's hands close on its first
+//! contacts and the partner holds the object still. A replan on a new intent takes over where
+//! the handed-out segments end.
 
 use std::time::{Duration, Instant};
 
-use dcm_model::{EndEffector, Knot, PartnerModel, Phase, Plan, Pose};
+use dcm_model::{Knot, PartnerModel, Phase, Plan, Pose};
 use dcm_msgs::{
     DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HilEvent, OBJECT_STATE, ObjectState, PARTNER_INTENT,
     PartnerIntent, Transport, TransportError,
@@ -27,7 +32,82 @@ use dcm_scenario::{AxisGains, PlanarPose, Scenario};
 use serde::Serialize;
 
 use super::{Heartbeat, Turn, latest};
-use crate::planning::{PlanningError, inputs, prepare_library};
+use crate::plan_message::knot_message;
+use crate::planning::{PlanningError, held_start_contacts, inputs, inputs_with, prepare_library};
+
+/// After a plan failed and while there is none to hand out, plan again from the measured state
+/// this often (s of simulated time).
+const RETRY_S: f64 = 1.0;
+
+/// The default deviation bounds (m, deg): twice the default `[success]` tolerances in position,
+/// three times in orientation, so that a plan is not thrown away for the errors of tracking it.
+pub const DEVIATION_M: f64 = 0.1;
+pub const DEVIATION_DEG: f64 = 15.0;
+
+/// The default grasp time (s): the hands' align stage from home, then the tracking law's insert
+/// and close stages ([`dcm_robot::tracking::TrackingConfig`]).
+pub const GRASP_S: f64 = 3.5;
+
+/// How a plan's planning time counts toward its take-over (s of simulated time after the state
+/// it was planned from).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Latency {
+    /// The wall time planning took until the first segment was ready.
+    Measured,
+    /// A fixed time, whatever planning took.
+    Fixed(Duration),
+}
+
+impl Latency {
+    /// The latency of a plan whose first segment took `planning` of wall time.
+    pub fn of(self, planning: Duration) -> Duration {
+        match self {
+            Latency::Measured => planning,
+            Latency::Fixed(d) => d,
+        }
+    }
+}
+
+impl std::str::FromStr for Latency {
+    type Err = String;
+
+    /// `measured`, `zero` or `fixed:MS` (milliseconds).
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "measured" => Ok(Latency::Measured),
+            "zero" => Ok(Latency::Fixed(Duration::ZERO)),
+            _ => s
+                .strip_prefix("fixed:")
+                .and_then(|ms| ms.parse::<u64>().ok())
+                .map(|ms| Latency::Fixed(Duration::from_millis(ms)))
+                .ok_or_else(|| format!("{s:?} is not measured, zero or fixed:MS")),
+        }
+    }
+}
+
+impl std::fmt::Display for Latency {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Latency::Measured => write!(f, "measured"),
+            Latency::Fixed(d) if d.is_zero() => write!(f, "zero"),
+            Latency::Fixed(d) => write!(f, "fixed:{}", d.as_millis()),
+        }
+    }
+}
+
+/// When the planner hands out segments and when its plans take over.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Hand out the next segment once the plan handed out ends less than this after the latest
+    /// object state (simulated time).
+    pub horizon: Duration,
+    /// How planning time delays a plan made from the measured state.
+    pub latency: Latency,
+    /// The robot's grasp before the first plan takes over (simulated time).
+    pub grasp: Duration,
+    /// How far the measured object may leave the plan before it is planned anew: (m, rad).
+    pub deviation: (f64, f64),
+}
 
 /// How long a plan runs before the object's distance from it can cause a replan (s of
 /// simulated time): one replan per such stretch at most, however far the object stays off.
@@ -69,6 +149,41 @@ struct Current {
 }
 
 impl Current {
+    /// Where the plan handed out has the hands on the object at `now`'s time: each hand's polar
+    /// angle (object frame), the contact it holds or is about to land on.
+    fn held_at(&self, now: &ObjectState) -> Option<[f64; 2]> {
+        let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
+        let knots = &self.handed.knots;
+        let i = self.handed.knot_index_at(t);
+        let landing = |hand: fn(&Knot) -> &dcm_model::EndEffector| {
+            knots[i..]
+                .iter()
+                .map(hand)
+                .find(|e| e.phase == Phase::Contact)
+                .map(|e| e.contact.beta)
+        };
+        Some([landing(|k| &k.left)?, landing(|k| &k.right)?])
+    }
+
+    /// How far the measured object is from the goal of a plan that has ended (every segment
+    /// handed out and run, and [`DEVIATION_GRACE_S`] more), when that is beyond the scenario's
+    /// `[success]` tolerances `goal_tolerance` (m, rad): the cause of a plan that settles it.
+    fn ended_off_goal(&self, now: &ObjectState, goal_tolerance: (f64, f64)) -> Option<String> {
+        let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
+        if self.stream.remaining() > 0 || t < self.end_s + DEVIATION_GRACE_S {
+            return None;
+        }
+        let goal = self.intent.goal_pose;
+        let position = (now.x - goal[0]).hypot(now.z - goal[1]);
+        let angle = now.phi - goal[2];
+        (position > goal_tolerance.0 || angle.abs() > goal_tolerance.1).then(|| {
+            format!(
+                "the plan ended {position:.3} m and {:.1} deg from the goal",
+                angle.to_degrees()
+            )
+        })
+    }
+
     /// How far the measured object is from where the plan handed out has it at `now`'s time,
     /// when that is beyond `tolerance` (m per coordinate, rad): the replan's cause.
     fn deviation(&self, now: &ObjectState, tolerance: (f64, f64)) -> Option<String> {
@@ -94,9 +209,15 @@ impl Current {
 pub fn run(
     lcm: &mut Transport,
     scenario: &Scenario,
-    horizon: Duration,
+    timing: Timing,
     idle: Duration,
 ) -> Result<PlannerCounts, PlannerNodeError> {
+    let Timing {
+        horizon,
+        latency,
+        grasp,
+        deviation,
+    } = timing;
     let states = latest(lcm, OBJECT_STATE)?;
     let intents = latest(lcm, PARTNER_INTENT)?;
     let mut heartbeat = Heartbeat::new(lcm, idle)?;
@@ -106,6 +227,8 @@ pub fn run(
     let mut planned_for: Option<PartnerIntent> = None;
     let (mut state, mut intent): (Option<ObjectState>, Option<PartnerIntent>) = (None, None);
     let mut next_id = 0;
+    // When the last plan failed (µs of simulated time), while there is no plan to hand out.
+    let mut failed_at: Option<i64> = None;
     loop {
         match heartbeat.turn(lcm, Duration::from_millis(10), &mut counts.rejected)? {
             Turn::Go => {}
@@ -120,30 +243,58 @@ pub fn run(
         let (Some(now), Some(wanted)) = (state.clone(), intent.clone()) else {
             continue;
         };
-        let tolerance = (
-            scenario.success.position_tol_m,
-            scenario.success.orientation_tol,
-        );
         let new_intent = planned_for
             .as_ref()
             .is_none_or(|p| !same_intent(p, &wanted));
+        let retry =
+            current.is_none() && failed_at.is_some_and(|at| now.utime - at >= micros_f(RETRY_S));
         let cause = if new_intent {
             Some("new partner intent".to_owned())
+        } else if retry {
+            Some("a retry after a failed plan".to_owned())
         } else {
-            current.as_ref().and_then(|c| c.deviation(&now, tolerance))
+            let goal_tolerance = (
+                scenario.success.position_tol_m,
+                scenario.success.orientation_tol,
+            );
+            current.as_ref().and_then(|c| {
+                c.deviation(&now, deviation)
+                    .or_else(|| c.ended_off_goal(&now, goal_tolerance))
+            })
         };
         if let Some(cause) = cause {
             planned_for = Some(wanted.clone());
             let begun = Instant::now();
+            // Until when the simulator may run before this plan is there: with a fixed latency
+            // not at all (planning takes no simulated time, so a run is reproducible), else up
+            // to its take-over when that is known before planning (a replan on a new intent).
+            let wait_at = match (&current, latency) {
+                (_, Latency::Fixed(_)) => Some(now.utime),
+                (Some(c), Latency::Measured) if new_intent => {
+                    Some(c.takeover_utime + micros_f(c.end_s))
+                }
+                _ => None,
+            };
+            if let Some(at) = wait_at {
+                let message = format!(
+                    "planning ({cause}): wait for it at {:.3} s",
+                    at as f64 * 1e-6
+                );
+                lcm.publish(
+                    HIL_EVENT,
+                    &event(now.utime, "planning", message, at as f64 * 1e-6),
+                )?;
+            }
             // A new intent continues from the segments handed out; a plan the object left is
             // made anew from where the object is.
             let (planned, fresh) = match current.take() {
                 Some(previous) if new_intent => (replan(previous, &wanted, next_id), false),
                 previous => {
+                    let held = previous.as_ref().and_then(|p| p.held_at(&now));
                     if let Some(p) = previous {
                         library = Some(p.stream.into_library());
                     }
-                    let plan = first_plan(scenario, &now, &wanted, &mut library, next_id);
+                    let plan = first_plan(scenario, &now, &wanted, held, &mut library, next_id);
                     (plan, true)
                 }
             };
@@ -152,8 +303,12 @@ pub fn run(
                 Ok(mut plan) => {
                     let first = plan.stream.next();
                     if fresh {
-                        // A plan from the measured state takes effect after the planning time.
-                        plan.takeover_utime = now.utime + micros(begun.elapsed());
+                        // A plan from the measured state takes effect after the planning time,
+                        // the first one after the grasp as well.
+                        plan.takeover_utime = now.utime + micros(latency.of(begun.elapsed()));
+                        if counts.plans == 0 {
+                            plan.takeover_utime += micros(grasp);
+                        }
                     }
                     publish_next(lcm, &mut plan, first, now.utime, &mut counts)?;
                     counts.plans += 1;
@@ -165,12 +320,14 @@ pub fn run(
                         wanted.goal_pose[2].to_degrees(),
                         plan.takeover_utime as f64 * 1e-6
                     );
-                    let kind = if plan.id == 0 { "plan" } else { "replan" };
+                    let kind = if counts.plans == 1 { "plan" } else { "replan" };
                     lcm.publish(HIL_EVENT, &event(now.utime, kind, message, latency))?;
                     current = Some(plan);
+                    failed_at = None;
                 }
                 Err((reason, kept)) => {
                     counts.failed_plans += 1;
+                    failed_at = Some(now.utime);
                     if let Some(kept) = kept {
                         library = Some(*kept);
                     }
@@ -202,12 +359,17 @@ fn first_plan(
     scenario: &Scenario,
     now: &ObjectState,
     wanted: &PartnerIntent,
+    held: Option<[f64; 2]>,
     library: &mut Option<PrimitiveLibrary>,
     id: i64,
 ) -> Result<Current, Failure> {
     let task = scenario_for(scenario, now, wanted);
     let fail = |e: PlanningError| (e.to_string(), None);
-    let inputs = inputs(&task).map_err(fail)?;
+    let inputs = match held {
+        Some(held) => inputs_with(&task, held_start_contacts(held)),
+        None => inputs(&task),
+    }
+    .map_err(fail)?;
     let built = match library.take() {
         Some(built) => built,
         None => prepare_library(&inputs).map_err(fail)?,
@@ -378,24 +540,6 @@ fn publish_next(
     plan.handed_out += 1;
     counts.segments += 1;
     Ok(())
-}
-
-fn knot_message(k: &Knot, offset: f64) -> DcmPlanKnot {
-    let hands = [k.left, k.right];
-    let each = |f: fn(&EndEffector) -> [f64; 2]| [f(&hands[0]), f(&hands[1])];
-    DcmPlanKnot {
-        t: offset + k.t,
-        pose: k.pose.to_array(),
-        velocity: k.velocity.to_array(),
-        phase: hands.map(|h| match h.phase {
-            Phase::Contact => 0,
-            Phase::Swing => 1,
-            Phase::PreContact => 2,
-        }),
-        polar: each(|h| [h.contact.beta, h.contact.r]),
-        point: each(|h| h.point),
-        force: each(|h| h.force),
-    }
 }
 
 fn event(utime: i64, kind: &str, message: String, value: f64) -> HilEvent {

@@ -1,10 +1,17 @@
 //! The simulator process, the robot's hardware: the scenario's robot scene
-//! ([`crate::scene::robot_world`]) stepped in lockstep. Every control tick it publishes
+//! ([`crate::scene::robot_world`]) stepped in lockstep, or no faster than the wall clock
+//! ([`Clock`]). Every control tick it publishes
 //! `ROBOT_STATE` (joints, wrist force-torque sensors) and `OBJECT_STATE` (the planar pose and
-//! velocity) stamped with the simulated time, waits for that tick's `ROBOT_COMMAND` and
+//! velocity, each arm's measured contacts on the object) stamped with the simulated time, waits for that tick's `ROBOT_COMMAND` and
 //! `PARTNER_WRENCH` (the same `utime`), applies the command through the joint-impedance
 //! controller ([`dcm_sim::control`]) and the wrench to the object, and steps
 //! `sim.steps_per_control()` physics steps.
+//!
+//! A plan the planner announces (`planning` on `HIL_EVENT`, with the simulated time up to which
+//! the simulator may run without it) is waited for: no tick past that time is published before
+//! the plan's first `DCM_PLAN` segment (or a `plan_failed`) has come, so that with a fixed
+//! planning latency a plan takes effect where it was meant to, however long planning took in
+//! wall time.
 //!
 //! The watchdog: when a tick's command (or wrench) has not come within the wall-clock time-out,
 //! the sim publishes a `fault` on `HIL_EVENT` and goes on without it, holding the last commanded
@@ -13,9 +20,13 @@
 
 use std::time::{Duration, Instant};
 
+use std::cell::RefCell;
+use std::collections::{BTreeSet, VecDeque};
+use std::rc::Rc;
+
 use dcm_msgs::{
-    HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState, PARTNER_WRENCH, ROBOT_COMMAND,
-    ROBOT_STATE, RobotCommand, RobotState, Transport, TransportError,
+    DCM_PLAN, DcmPlan, HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
+    ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport, TransportError,
 };
 use dcm_sim::posture::{default_gains, home_posture};
 use dcm_sim::scene::names;
@@ -50,14 +61,25 @@ pub enum SimNodeError {
     Idle(Duration),
 }
 
-/// Runs the robot of `world` (a scene of [`crate::scene::robot_world`]) in lockstep on `lcm`,
-/// `steps_per_tick` physics steps a tick, until `HIL_STOP`; a tick waits at most `watchdog`
-/// (wall clock) for its command and its wrench, and the node gives up after `idle` (wall clock)
-/// without either, so that it never runs on alone.
+/// How the simulator's clock runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Clock {
+    /// Each tick waits for its command and wrench, and no longer.
+    Lockstep,
+    /// The same, but never ahead of the wall clock times this factor (simulated seconds per
+    /// wall second).
+    Realtime(f64),
+}
+
+/// Runs the robot of `world` (a scene of [`crate::scene::robot_world`]) on `lcm`,
+/// `steps_per_tick` physics steps a tick, paced by `clock`, until `HIL_STOP`; a tick waits at
+/// most `watchdog` (wall clock) for its command and its wrench, and the node gives up after
+/// `idle` (wall clock) without either, so that it never runs on alone.
 pub fn run(
     lcm: &mut Transport,
     mut world: World,
     steps_per_tick: usize,
+    clock: Clock,
     watchdog: Duration,
     idle: Duration,
 ) -> Result<SimCounts, SimNodeError> {
@@ -68,6 +90,14 @@ pub fn run(
     let commands = latest(lcm, ROBOT_COMMAND)?;
     let wrenches = latest(lcm, PARTNER_WRENCH)?;
     let stops = latest(lcm, HIL_STOP)?;
+    let events: Rc<RefCell<VecDeque<HilEvent>>> = Rc::default();
+    let sink = Rc::clone(&events);
+    lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push_back(m))?;
+    let plans: Rc<RefCell<VecDeque<DcmPlan>>> = Rc::default();
+    let sink = Rc::clone(&plans);
+    lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push_back(m))?;
+    // Until when the simulator may run while the plan being made has not come (µs).
+    let mut awaited: BTreeSet<i64> = BTreeSet::new();
 
     let mut counts = SimCounts::default();
     let mut controls = vec![0.0; joints.len()];
@@ -75,16 +105,51 @@ pub fn run(
     let (mut command_lost, mut wrench_lost) = (false, false);
     let mut wrench = [0.0; 3];
     let mut last_heard = Instant::now();
+    let started = Instant::now();
     loop {
         if last_heard.elapsed() > idle {
             return Err(SimNodeError::Idle(idle));
         }
+        if let Clock::Realtime(factor) = clock {
+            let due = Duration::from_secs_f64(world.time() / factor);
+            if let Some(ahead) = due.checked_sub(started.elapsed()) {
+                std::thread::sleep(ahead);
+            }
+        }
         let utime = (world.time() * 1e6).round() as i64;
+        // A plan being made is waited for from the tick it names on (a failed one is not).
+        loop {
+            for event in events.borrow_mut().drain(..) {
+                match event.kind.as_str() {
+                    "planning" => {
+                        awaited.insert((event.value * 1e6).round() as i64);
+                    }
+                    "plan_failed" => awaited.clear(),
+                    _ => {}
+                }
+            }
+            // The planner makes one plan at a time: a new plan's first segment is the awaited one.
+            if plans.borrow_mut().drain(..).any(|p| p.segment == 0) {
+                awaited.clear();
+            }
+            if awaited.first().is_none_or(|&at| at >= utime) {
+                break;
+            }
+            if last_heard.elapsed() > idle {
+                return Err(SimNodeError::Idle(idle));
+            }
+            dispatch(lcm, Duration::from_millis(10), &mut counts.rejected)?;
+            if let Some(stop) = stops.borrow_mut().take() {
+                counts.stop_reason = stop.reason;
+                return Ok(counts);
+            }
+        }
+        // The object first: a node that answers the robot's state has the same tick's object.
+        lcm.publish(OBJECT_STATE, &object_state(&world, utime)?)?;
         lcm.publish(
             ROBOT_STATE,
             &robot_state(&world, utime, &joints, &controls)?,
         )?;
-        lcm.publish(OBJECT_STATE, &object_state(&world, utime)?)?;
         counts.ticks += 1;
 
         let begun = Instant::now();
@@ -227,10 +292,15 @@ fn three(values: Vec<f64>) -> [f64; 3] {
 fn object_state(world: &World, utime: i64) -> Result<ObjectState, SimError> {
     let phi = world.joint_position(names::HINGE_X)?;
     let (s, c) = (0.5 * phi).sin_cos();
+    let (x, z) = (
+        world.joint_position(names::SLIDE_Y)?,
+        world.joint_position(names::SLIDE_Z)?,
+    );
+    let hands = world.contacts_by_prefix(names::OBJECT_BODY, names::SIDE_PREFIXES)?;
     Ok(ObjectState {
         utime,
-        x: world.joint_position(names::SLIDE_Y)?,
-        z: world.joint_position(names::SLIDE_Z)?,
+        x,
+        z,
         phi,
         x_dot: world.joint_velocity(names::SLIDE_Y)?,
         z_dot: world.joint_velocity(names::SLIDE_Z)?,
@@ -238,6 +308,9 @@ fn object_state(world: &World, utime: i64) -> Result<ObjectState, SimError> {
         position: world.body_position(names::OBJECT_BODY)?,
         // The planar joints turn the object about world +x only.
         quaternion: [c, s, 0.0, 0.0],
+        contact_count: hands.map(|h| h.count as i32),
+        contact_force: hands.map(|h| h.force),
+        contact_point: hands.map(|h| h.point.unwrap_or([x, z])),
     })
 }
 

@@ -177,7 +177,10 @@ struct_json!(ObjectState {
     z_dot,
     phi_dot,
     position,
-    quaternion
+    quaternion,
+    contact_count,
+    contact_force,
+    contact_point
 });
 struct_json!(PartnerWrench {
     utime,
@@ -277,6 +280,9 @@ pub fn sample_object_state() -> ObjectState {
         phi_dot: 0.3,
         position: [1.2, 0.75, 1.05],
         quaternion: [0.5f64.sqrt(), -(0.5f64.sqrt()), 0.0, 0.0],
+        contact_count: [3, 0],
+        contact_force: [[-40.5, 49.0], [0.0, 0.0]],
+        contact_point: [[0.315, 0.93], [0.75, 1.05]],
     }
 }
 

@@ -1,0 +1,532 @@
+//! What the orchestrator makes of the run as it hears it: the object against its plan, the goal
+//! and the drop height, the plans and events, and at the end the report (`report.json`).
+//!
+//! - **Reached**: the object within the scenario's `[success]` tolerances of the partner's
+//!   final goal and at rest (every speed under [`REST_SPEED`] m/s and [`REST_RATE`] rad/s) for
+//!   [`REST_TIME_S`] of simulated time.
+//! - **Dropped**: the object's centre more than `success.drop_height_m` below its planned
+//!   height (its start height before any plan has taken over).
+
+use std::collections::BTreeMap;
+
+use dcm_model::{EndEffector, ModelError, Phase, Plan, Pose, RigidObject};
+use dcm_msgs::{DcmPlan, HilEvent, ObjectState};
+use dcm_scenario::{PlanarPose, Scenario};
+use serde::Serialize;
+
+/// Largest speed of an object at rest (m/s).
+pub const REST_SPEED: f64 = 0.02;
+/// Largest angular speed of an object at rest (rad/s).
+pub const REST_RATE: f64 = 0.05;
+/// How long the object must stay at rest at the goal (s of simulated time).
+pub const REST_TIME_S: f64 = 1.0;
+
+/// One plan as far as it has been heard.
+#[derive(Debug, Clone)]
+struct HeardPlan {
+    takeover_s: f64,
+    plan: Plan,
+}
+
+/// A contact change of one hand that the run executed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RegraspEvent {
+    pub hand: &'static str,
+    /// Simulated time of the landing (s).
+    pub t: f64,
+    /// Polar angle of the contact left and of the contact landed on (deg, object frame).
+    pub from_deg: f64,
+    pub to_deg: f64,
+}
+
+/// One replan, from the planner's `HIL_EVENT`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplanRecord {
+    /// Simulated time of the state it was planned from (s).
+    pub at_s: f64,
+    /// Wall time until its first segment was ready (s).
+    pub first_segment_s: f64,
+    /// What caused it.
+    pub cause: String,
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    pub scenario: String,
+    pub reached: bool,
+    pub dropped: bool,
+    /// Why the run ended.
+    pub ended: String,
+    /// `[x m, z m, phi deg]`.
+    pub final_pose: [f64; 3],
+    pub goal_pose: [f64; 3],
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub realtime_factor: f64,
+    /// Median wall time between two ticks' object states as the orchestrator heard them: one
+    /// control tick's round trip through the processes (µs).
+    pub tick_us_median: Option<f64>,
+    /// How planning time delayed the plans: measured, zero or fixed:MS.
+    pub latency: String,
+    /// Wall time of the first plan's first segment (s); `None` if no plan was made.
+    pub first_plan_s: Option<f64>,
+    pub regrasps: usize,
+    pub regrasp_events: Vec<RegraspEvent>,
+    pub replans: Vec<ReplanRecord>,
+    /// Largest distance of the object's centre from its planned position while a plan ran (m).
+    pub max_tracking_error_m: f64,
+    /// Largest orientation error against the plan while a plan ran (deg).
+    pub max_tracking_error_deg: f64,
+    /// Smallest friction-cone margin `mu f_n - |f_t|` of a hand's measured contact force on the
+    /// object while a plan ran (N); negative: the hand slipped. `None`: no contact measured.
+    pub min_contact_margin: Option<f64>,
+    pub faults: Vec<String>,
+    /// Every `HIL_EVENT`: `[simulated time s, source, kind, message]`.
+    pub events: Vec<(f64, String, String, String)>,
+    /// Messages the orchestrator heard per channel.
+    pub messages: BTreeMap<String, u64>,
+    /// What each process said it did (its counts, rejected messages included).
+    pub nodes: BTreeMap<String, serde_json::Value>,
+}
+
+/// Whether the run should go on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    Running,
+    Reached,
+    Dropped,
+}
+
+/// One sample of the run, every [`SAMPLE_PERIOD_S`] of simulated time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// Simulated time (s).
+    pub t: f64,
+    /// The object's pose `[x m, z m, phi rad]`.
+    pub pose: [f64; 3],
+    /// Its planned pose, `None` before a plan has taken over.
+    pub planned: Option<[f64; 3]>,
+    /// Contact points of each hand on the object (0: the hand does not touch it).
+    pub contacts: [i32; 2],
+    /// Each hand's measured force on the object `[x, z]` (N).
+    pub forces: [[f64; 2]; 2],
+}
+
+/// Simulated time between two samples of the trace (s).
+pub const SAMPLE_PERIOD_S: f64 = 0.05;
+
+/// The run as heard so far.
+#[derive(Debug)]
+pub struct RunMonitor {
+    samples: Vec<Sample>,
+    scenario: String,
+    object: RigidObject,
+    goal: PlanarPose,
+    start_z: f64,
+    position_tol: f64,
+    orientation_tol: f64,
+    drop_height: f64,
+    plans: BTreeMap<i64, HeardPlan>,
+    last: Option<ObjectState>,
+    rest_since: Option<f64>,
+    max_error: [f64; 2],
+    min_margin: Option<f64>,
+    faults: Vec<String>,
+    events: Vec<(f64, String, String, String)>,
+    replans: Vec<ReplanRecord>,
+    first_plan_s: Option<f64>,
+    verdict: Verdict,
+}
+
+impl RunMonitor {
+    /// A monitor for `scenario`: its goal is the partner's final one.
+    pub fn new(scenario: &Scenario) -> Result<Self, ModelError> {
+        Ok(Self {
+            samples: Vec::new(),
+            scenario: scenario.name.clone(),
+            object: crate::planning::object(scenario)?,
+            goal: scenario.intent_at(f64::INFINITY).goal,
+            start_z: scenario.start.z,
+            position_tol: scenario.success.position_tol_m,
+            orientation_tol: scenario.success.orientation_tol,
+            drop_height: scenario.success.drop_height_m,
+            plans: BTreeMap::new(),
+            last: None,
+            rest_since: None,
+            max_error: [0.0; 2],
+            min_margin: None,
+            faults: Vec::new(),
+            events: Vec::new(),
+            replans: Vec::new(),
+            first_plan_s: None,
+            verdict: Verdict::Running,
+        })
+    }
+
+    /// Takes a segment of a plan.
+    pub fn plan_segment(&mut self, segment: &DcmPlan) {
+        let heard = self
+            .plans
+            .entry(segment.plan_id)
+            .or_insert_with(|| HeardPlan {
+                takeover_s: segment.takeover_utime as f64 * 1e-6,
+                plan: Plan {
+                    object: self.object.description().clone(),
+                    knots: Vec::new(),
+                },
+            });
+        let shared = usize::from(!heard.plan.knots.is_empty());
+        heard.plan.knots.extend(
+            segment
+                .knots
+                .iter()
+                .skip(shared)
+                .map(crate::plan_message::knot),
+        );
+    }
+
+    /// Takes an event: every one is recorded, faults and replans also as such.
+    pub fn event(&mut self, event: &HilEvent) {
+        self.events.push((
+            event.utime as f64 * 1e-6,
+            event.source.clone(),
+            event.kind.clone(),
+            event.message.clone(),
+        ));
+        match event.kind.as_str() {
+            "fault" => self
+                .faults
+                .push(format!("{}: {}", event.source, event.message)),
+            "plan" | "replan" => {
+                if event.kind == "plan" && self.first_plan_s.is_none() {
+                    self.first_plan_s = Some(event.value);
+                }
+                if event.kind == "replan" {
+                    self.replans.push(ReplanRecord {
+                        at_s: event.utime as f64 * 1e-6,
+                        first_segment_s: event.value,
+                        cause: event.message.clone(),
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Whether a fault has been heard.
+    pub fn faulted(&self) -> bool {
+        !self.faults.is_empty()
+    }
+
+    /// Takes an object state; returns the verdict so far.
+    pub fn object_state(&mut self, state: &ObjectState) -> Verdict {
+        if self.verdict != Verdict::Running {
+            return self.verdict.clone();
+        }
+        let t = state.utime as f64 * 1e-6;
+        let planned = self.planned_at(t);
+        let reference_z = planned.map_or(self.start_z, |p| p.z);
+        if let Some(p) = planned {
+            let distance = (state.x - p.x).hypot(state.z - p.z);
+            let angle = (state.phi - p.phi).abs().to_degrees();
+            self.max_error[0] = self.max_error[0].max(distance);
+            self.max_error[1] = self.max_error[1].max(angle);
+            for h in 0..2 {
+                if state.contact_count[h] > 0 {
+                    let margin = self.cone_margin(state, h);
+                    self.min_margin = Some(self.min_margin.map_or(margin, |m| m.min(margin)));
+                }
+            }
+        }
+        let at_goal = (state.x - self.goal.x).hypot(state.z - self.goal.z) <= self.position_tol
+            && (state.phi - self.goal.phi).abs() <= self.orientation_tol;
+        let still = state.x_dot.hypot(state.z_dot) < REST_SPEED && state.phi_dot.abs() < REST_RATE;
+        self.rest_since = if at_goal && still {
+            self.rest_since.or(Some(t))
+        } else {
+            None
+        };
+        if self
+            .samples
+            .last()
+            .is_none_or(|s| t - s.t >= SAMPLE_PERIOD_S - 1e-9)
+        {
+            self.samples.push(Sample {
+                t,
+                pose: [state.x, state.z, state.phi],
+                planned: planned.map(|p| p.to_array()),
+                contacts: state.contact_count,
+                forces: state.contact_force,
+            });
+        }
+        self.last = Some(state.clone());
+        self.verdict = if state.z < reference_z - self.drop_height {
+            Verdict::Dropped
+        } else if self
+            .rest_since
+            .is_some_and(|since| t - since >= REST_TIME_S)
+        {
+            Verdict::Reached
+        } else {
+            Verdict::Running
+        };
+        self.verdict.clone()
+    }
+
+    /// The trace of the run so far.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Simulated time of the latest object state (s).
+    pub fn sim_time(&self) -> f64 {
+        self.last.as_ref().map_or(0.0, |s| s.utime as f64 * 1e-6)
+    }
+
+    /// The planned pose at `t` of the newest plan that has taken over by then.
+    fn planned_at(&self, t: f64) -> Option<Pose<f64>> {
+        let (_, heard) = self
+            .plans
+            .iter()
+            .rev()
+            .find(|(_, p)| p.takeover_s <= t && p.plan.knots.len() >= 2)?;
+        heard
+            .plan
+            .object_state_at(t - heard.takeover_s)
+            .map(|(pose, _)| pose)
+    }
+
+    /// `mu f_n - |f_t|` of hand `h`'s measured force, with the normal of the outline at the
+    /// measured point.
+    fn cone_margin(&self, state: &ObjectState, h: usize) -> f64 {
+        let d = [
+            state.contact_point[h][0] - state.x,
+            state.contact_point[h][1] - state.z,
+        ];
+        let (s, c) = (-state.phi).sin_cos();
+        let local = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+        let beta = local[1].atan2(local[0]).rem_euclid(std::f64::consts::TAU);
+        let surface = self.object.outline().surface(beta);
+        let (s, c) = state.phi.sin_cos();
+        let n = [
+            c * surface.normal.x - s * surface.normal.y,
+            s * surface.normal.x + c * surface.normal.y,
+        ];
+        let f = state.contact_force[h];
+        let push = -(f[0] * n[0] + f[1] * n[1]);
+        let along = -f[0] * n[1] + f[1] * n[0];
+        self.object.friction() * push - along.abs()
+    }
+
+    /// The spans `[start, end]` (s of simulated time) in which each hand (`[left, right]`) was
+    /// planned off the surface, in the stretches of time each plan ran.
+    pub fn swing_bands(&self) -> [Vec<[f64; 2]>; 2] {
+        let end_s = self.sim_time();
+        let mut bands = [Vec::new(), Vec::new()];
+        let plans: Vec<&HeardPlan> = self.plans.values().collect();
+        for (k, heard) in plans.iter().enumerate() {
+            let until = plans.get(k + 1).map_or(end_s, |p| p.takeover_s).min(end_s);
+            for (hand, out) in bands.iter_mut().enumerate() {
+                for [a, b] in crate::plot::swing_phases(&heard.plan, hand) {
+                    let (a, b) = (heard.takeover_s + a, (heard.takeover_s + b).min(until));
+                    if a < b {
+                        out.push([a, b]);
+                    }
+                }
+            }
+        }
+        bands
+    }
+
+    /// Every contact change the run executed: in each plan's own stretch of time (from its
+    /// take-over to the next plan's), each landing of a hand on a new contact.
+    fn regrasps(&self) -> Vec<RegraspEvent> {
+        let end_s = self.sim_time();
+        let stretches: Vec<(&HeardPlan, f64)> = self
+            .plans
+            .values()
+            .zip(
+                self.plans
+                    .values()
+                    .skip(1)
+                    .map(|p| p.takeover_s)
+                    .chain(std::iter::once(end_s)),
+            )
+            .map(|(p, until)| (p, until.min(end_s)))
+            .collect();
+        let mut events = Vec::new();
+        for (heard, until) in stretches {
+            for (hand, name) in [(0usize, "left"), (1, "right")] {
+                let ends: Vec<(f64, EndEffector)> = heard
+                    .plan
+                    .knots
+                    .iter()
+                    .map(|k| {
+                        (
+                            heard.takeover_s + k.t,
+                            if hand == 0 { k.left } else { k.right },
+                        )
+                    })
+                    .collect();
+                let mut held = ends.first().map(|(_, e)| e.contact.beta);
+                for pair in ends.windows(2) {
+                    let [(_, a), (t, b)] = [pair[0], pair[1]];
+                    if a.phase == Phase::Contact && b.phase != Phase::Contact {
+                        held = Some(a.contact.beta);
+                    }
+                    if a.phase != Phase::Contact && b.phase == Phase::Contact && t <= until {
+                        events.push(RegraspEvent {
+                            hand: name,
+                            t,
+                            from_deg: held.unwrap_or(b.contact.beta).to_degrees(),
+                            to_deg: b.contact.beta.to_degrees(),
+                        });
+                    }
+                }
+            }
+        }
+        events.sort_by(|a, b| a.t.total_cmp(&b.t));
+        events
+    }
+
+    /// The report of the run so far, ended for `ended`.
+    pub fn report(
+        &self,
+        ended: &str,
+        wall_time_s: f64,
+        latency: &str,
+        messages: BTreeMap<String, u64>,
+        nodes: BTreeMap<String, serde_json::Value>,
+    ) -> Report {
+        let last = self.last.as_ref();
+        let sim_time_s = self.sim_time();
+        let regrasp_events = self.regrasps();
+        Report {
+            scenario: self.scenario.clone(),
+            reached: self.verdict == Verdict::Reached,
+            dropped: self.verdict == Verdict::Dropped,
+            ended: ended.to_owned(),
+            final_pose: last.map_or([f64::NAN; 3], |s| [s.x, s.z, s.phi.to_degrees()]),
+            goal_pose: [self.goal.x, self.goal.z, self.goal.phi.to_degrees()],
+            sim_time_s,
+            wall_time_s,
+            realtime_factor: sim_time_s / wall_time_s.max(1e-9),
+            tick_us_median: None,
+            latency: latency.to_owned(),
+            first_plan_s: self.first_plan_s,
+            regrasps: regrasp_events.len(),
+            regrasp_events,
+            replans: self.replans.clone(),
+            max_tracking_error_m: self.max_error[0],
+            max_tracking_error_deg: self.max_error[1],
+            min_contact_margin: self.min_margin,
+            faults: self.faults.clone(),
+            events: self.events.clone(),
+            messages,
+            nodes,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dcm_msgs::DcmPlanKnot;
+
+    fn scenario() -> Scenario {
+        Scenario::from_str(
+            include_str!("../../../scenarios/box_90deg.toml"),
+            "box_90deg.toml",
+        )
+        .unwrap()
+    }
+
+    fn state(t: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
+        ObjectState {
+            utime: (t * 1e6).round() as i64,
+            x: pose[0],
+            z: pose[1],
+            phi: pose[2],
+            x_dot: velocity[0],
+            z_dot: velocity[1],
+            phi_dot: velocity[2],
+            ..ObjectState::default()
+        }
+    }
+
+    /// A plan taking over at 1 s: the box held at the start for 2 s, the left hand swinging from
+    /// its first contact to another between 0.5 s and 1.5 s of plan time.
+    fn plan() -> DcmPlan {
+        let knot = |t: f64, left_phase: u8, left_beta: f64| DcmPlanKnot {
+            t,
+            pose: [0.0, 1.13, 0.0],
+            phase: [left_phase as i8, 0],
+            polar: [[left_beta, 0.3], [3.0, 0.3]],
+            ..DcmPlanKnot::default()
+        };
+        DcmPlan {
+            plan_id: 0,
+            takeover_utime: 1_000_000,
+            num_knots: 4,
+            knots: vec![
+                knot(0.0, 0, 5.0),
+                knot(0.5, 1, 5.0),
+                knot(1.5, 0, 5.5),
+                knot(2.0, 0, 5.5),
+            ],
+            ..DcmPlan::default()
+        }
+    }
+
+    #[test]
+    fn the_goal_counts_once_the_object_rests_there_for_a_second() {
+        let mut m = RunMonitor::new(&scenario()).unwrap();
+        let goal = [0.0, 1.13, 90f64.to_radians()];
+        // Near the goal but still turning: not yet.
+        assert_eq!(
+            m.object_state(&state(1.0, goal, [0.0, 0.0, 0.1])),
+            Verdict::Running
+        );
+        for k in 0..=100 {
+            let t = 2.0 + 0.01 * f64::from(k);
+            let v = m.object_state(&state(t, goal, [0.0; 3]));
+            assert_eq!(v == Verdict::Reached, k == 100, "at {t} s: {v:?}");
+        }
+        let r = m.report("done", 1.0, "zero", BTreeMap::new(), BTreeMap::new());
+        assert!(r.reached && !r.dropped);
+    }
+
+    #[test]
+    fn falling_below_the_planned_height_is_a_drop() {
+        let mut m = RunMonitor::new(&scenario()).unwrap();
+        m.plan_segment(&plan());
+        // Before the take-over the reference is the start height, 1.13 m.
+        assert_eq!(
+            m.object_state(&state(0.5, [0.0, 0.95, 0.0], [0.0; 3])),
+            Verdict::Running
+        );
+        assert_eq!(
+            m.object_state(&state(1.5, [0.0, 0.92, 0.0], [0.0; 3])),
+            Verdict::Dropped
+        );
+        let r = m.report("dropped", 1.0, "zero", BTreeMap::new(), BTreeMap::new());
+        assert!(r.dropped && !r.reached);
+        assert!((r.max_tracking_error_m - 0.21).abs() < 1e-9, "{r:?}");
+    }
+
+    #[test]
+    fn a_landing_the_run_reached_is_a_regrasp() {
+        let mut m = RunMonitor::new(&scenario()).unwrap();
+        m.plan_segment(&plan());
+        m.object_state(&state(2.0, [0.0, 1.13, 0.0], [0.0; 3]));
+        // The landing at 2.5 s has not happened by 2 s.
+        assert_eq!(m.regrasps(), vec![]);
+        m.object_state(&state(3.0, [0.0, 1.13, 0.0], [0.0; 3]));
+        let events = m.regrasps();
+        assert_eq!(events.len(), 1, "{events:?}");
+        assert_eq!((events[0].hand, events[0].t), ("left", 2.5));
+        assert!((events[0].from_deg - 5f64.to_degrees()).abs() < 1e-9);
+        assert!((events[0].to_deg - 5.5f64.to_degrees()).abs() < 1e-9);
+    }
+}

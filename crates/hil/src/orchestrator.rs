@@ -1,0 +1,402 @@
+//! The orchestrated run (`hil SCENARIO`): the four processes of [`crate::nodes`] started on one
+//! LCM URL of the run's own, the run watched ([`crate::monitor`]) until the object reaches the
+//! goal, drops, a fault is heard, a process dies, the time limit passes or the user interrupts;
+//! then `HIL_STOP` to everyone, signals after a grace time, and `report.json`, `trace.csv` and
+//! `run.svg` ([`crate::run_plot`]) in the output folder. Every process's standard output (its counts) and error (its log) go to
+//! `<node>.out` and `<node>.log` there.
+
+use std::cell::RefCell;
+use std::collections::{BTreeMap, VecDeque};
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::rc::Rc;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use dcm_msgs::{
+    Channel, DCM_PLAN, HIL_EVENT, HIL_STOP, HilStop, LcmType, OBJECT_STATE, PARTNER_INTENT,
+    PARTNER_WRENCH, ROBOT_COMMAND, ROBOT_STATE, Transport, TransportError,
+};
+use dcm_scenario::Scenario;
+
+use crate::monitor::{Report, RunMonitor, Verdict};
+use crate::nodes::planner::Latency;
+
+/// The processes, in the order they start (the simulator last: its first tick starts the clock).
+const NODES: [&str; 4] = ["human", "planner", "ik", "sim"];
+
+/// How a run is set up.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The scenario file the processes load.
+    pub scenario_path: PathBuf,
+    /// Where the report and the processes' output go.
+    pub out_dir: PathBuf,
+    /// The LCM URL; `None`: the scenario's `sim.lcm_url`, or else one of the run's own.
+    pub lcm_url: Option<String>,
+    /// How planning time delays the plans.
+    pub latency: Latency,
+    /// The grasp before the first plan takes over (s of simulated time).
+    pub grasp_s: f64,
+    /// The robot's MuJoCo files.
+    pub mjcf: PathBuf,
+    /// The `hil` executable whose `node` commands are the processes.
+    pub exe: PathBuf,
+    /// Print progress to standard error.
+    pub progress: bool,
+}
+
+/// Why a run could not be carried out (a run that ends without reaching the goal is a report,
+/// not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error("{what} {path}")]
+    Io {
+        what: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("the scenario's object")]
+    Object(#[from] dcm_model::ModelError),
+    #[error("writing the report")]
+    Report(#[from] serde_json::Error),
+    #[error("drawing run.svg")]
+    Plot,
+    #[error("the simulator's scene")]
+    Scene(#[from] crate::scene::SceneError),
+}
+
+/// Wall time the first three processes get to subscribe before the simulator starts.
+const STARTUP: Duration = Duration::from_millis(1500);
+/// Wall time the processes get to stop after `HIL_STOP` before they are killed.
+const GRACE: Duration = Duration::from_secs(5);
+/// Wall time without an object state after which the run counts as stalled.
+const STALL: Duration = Duration::from_secs(30);
+
+/// Runs `scenario` as `options` say until it ends; `interrupted` is set by the caller's signal
+/// handler. Writes `report.json` into `options.out_dir` and returns it.
+pub fn run(
+    scenario: &Scenario,
+    options: &RunOptions,
+    interrupted: Arc<AtomicBool>,
+) -> Result<Report, RunError> {
+    // What the simulator will load must load, before any process starts.
+    crate::scene::robot_world(scenario, &options.mjcf)?;
+    std::fs::create_dir_all(&options.out_dir).map_err(|source| RunError::Io {
+        what: "creating",
+        path: options.out_dir.clone(),
+        source,
+    })?;
+    let url = match (&options.lcm_url, &scenario.sim.lcm_url) {
+        (Some(url), _) | (None, Some(url)) => url.clone(),
+        (None, None) => own_url()?,
+    };
+    let mut lcm = Transport::open(&url)?;
+    let mut monitor = RunMonitor::new(scenario)?;
+    let states = queue(&mut lcm, OBJECT_STATE)?;
+    // When each tick's state arrived (wall clock): a tick's round trip is the time between two.
+    let arrivals: Rc<RefCell<Vec<Instant>>> = Rc::default();
+    let sink = Rc::clone(&arrivals);
+    lcm.subscribe(OBJECT_STATE, move |_: dcm_msgs::ObjectState| {
+        sink.borrow_mut().push(Instant::now())
+    })?;
+    let segments = queue(&mut lcm, DCM_PLAN)?;
+    let events = queue(&mut lcm, HIL_EVENT)?;
+    let counted = [
+        count(&mut lcm, ROBOT_STATE)?,
+        count(&mut lcm, ROBOT_COMMAND)?,
+        count(&mut lcm, PARTNER_WRENCH)?,
+        count(&mut lcm, PARTNER_INTENT)?,
+    ];
+    let mut messages: BTreeMap<String, u64> = BTreeMap::new();
+
+    let begun = Instant::now();
+    let mut children = Vec::with_capacity(NODES.len());
+    for node in NODES {
+        if node == "sim" {
+            std::thread::sleep(STARTUP);
+        }
+        children.push((node, spawn(node, &url, options)?));
+    }
+    let mut heard = Instant::now();
+    let mut last_progress = Instant::now();
+    let ended = loop {
+        lcm.handle_timeout(Duration::from_millis(20))
+            .or_else(|e| match e {
+                TransportError::Decode { .. } => {
+                    *messages.entry("rejected".into()).or_default() += 1;
+                    Ok(true)
+                }
+                e => Err(e),
+            })?;
+        for segment in segments.borrow_mut().drain(..) {
+            *messages.entry(DCM_PLAN.name().into()).or_default() += 1;
+            monitor.plan_segment(&segment);
+        }
+        for event in events.borrow_mut().drain(..) {
+            *messages.entry(HIL_EVENT.name().into()).or_default() += 1;
+            monitor.event(&event);
+        }
+        let mut verdict = Verdict::Running;
+        for state in states.borrow_mut().drain(..) {
+            *messages.entry(OBJECT_STATE.name().into()).or_default() += 1;
+            heard = Instant::now();
+            verdict = monitor.object_state(&state);
+            if verdict != Verdict::Running {
+                break;
+            }
+        }
+        if options.progress && last_progress.elapsed() > Duration::from_secs(1) {
+            last_progress = Instant::now();
+            let t = monitor.sim_time();
+            eprint!(
+                "\r{}: {t:7.2} s simulated, {:4.1}x real time   ",
+                scenario.name,
+                t / begun.elapsed().as_secs_f64()
+            );
+        }
+        match verdict {
+            Verdict::Reached => break "reached the goal".to_owned(),
+            Verdict::Dropped => break "dropped the object".to_owned(),
+            Verdict::Running => {}
+        }
+        if monitor.faulted() {
+            break "a fault".to_owned();
+        }
+        if let Some(gone) = exited(&mut children) {
+            break gone;
+        }
+        if interrupted.load(Ordering::SeqCst) {
+            break "interrupted".to_owned();
+        }
+        if monitor.sim_time() >= scenario.sim.time_limit_s {
+            break format!("the time limit of {} s", scenario.sim.time_limit_s);
+        }
+        if heard.elapsed() > STALL {
+            break format!("no object state for {STALL:?}");
+        }
+    };
+    if options.progress {
+        eprintln!();
+    }
+    let wall_time_s = begun.elapsed().as_secs_f64();
+    stop(&lcm, &ended, &mut children)?;
+    for (channel, n) in [ROBOT_STATE.name(), ROBOT_COMMAND.name()]
+        .into_iter()
+        .chain([PARTNER_WRENCH.name(), PARTNER_INTENT.name()])
+        .zip(&counted)
+    {
+        messages.insert(channel.into(), *n.borrow());
+    }
+    let nodes = NODES
+        .iter()
+        .map(|node| ((*node).to_owned(), node_outcome(&options.out_dir, node)))
+        .collect();
+    let mut report = monitor.report(
+        &ended,
+        wall_time_s,
+        &options.latency.to_string(),
+        messages,
+        nodes,
+    );
+    report.tick_us_median = median_gap_us(&arrivals.borrow());
+    let mut trace = String::from(
+        "t_s,x_m,z_m,phi_deg,planned_x_m,planned_z_m,planned_phi_deg,left_contacts,\
+         right_contacts,left_fx_n,left_fz_n,right_fx_n,right_fz_n\n",
+    );
+    for s in monitor.samples() {
+        let p = s.planned.unwrap_or([f64::NAN; 3]);
+        trace += &format!(
+            "{:.3},{:.4},{:.4},{:.2},{:.4},{:.4},{:.2},{},{},{:.1},{:.1},{:.1},{:.1}\n",
+            s.t,
+            s.pose[0],
+            s.pose[1],
+            s.pose[2].to_degrees(),
+            p[0],
+            p[1],
+            p[2].to_degrees(),
+            s.contacts[0],
+            s.contacts[1],
+            s.forces[0][0],
+            s.forces[0][1],
+            s.forces[1][0],
+            s.forces[1][1]
+        );
+    }
+    write(&options.out_dir.join("trace.csv"), &trace)?;
+    let goal_changes: Vec<f64> = scenario.partner.changes.iter().map(|c| c.at_s).collect();
+    let svg = crate::run_plot::run_svg(monitor.samples(), &monitor.swing_bands(), &goal_changes)
+        .map_err(|_| RunError::Plot)?;
+    write(&options.out_dir.join("run.svg"), &svg)?;
+    let path = options.out_dir.join("report.json");
+    write(&path, &(serde_json::to_string_pretty(&report)? + "\n"))?;
+    Ok(report)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), RunError> {
+    std::fs::write(path, text).map_err(|source| RunError::Io {
+        what: "writing",
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// The median time between consecutive instants (µs); `None` for fewer than two.
+fn median_gap_us(instants: &[Instant]) -> Option<f64> {
+    let mut gaps: Vec<f64> = instants
+        .windows(2)
+        .map(|w| (w[1] - w[0]).as_secs_f64() * 1e6)
+        .collect();
+    if gaps.is_empty() {
+        return None;
+    }
+    gaps.sort_by(f64::total_cmp);
+    Some(gaps[gaps.len() / 2])
+}
+
+/// A udpm URL on loopback (`ttl=0`) on a port the OS says is free: no other run hears it.
+fn own_url() -> Result<String, RunError> {
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|source| RunError::Io {
+        what: "finding a free port on",
+        path: PathBuf::from("127.0.0.1"),
+        source,
+    })?;
+    let port = socket
+        .local_addr()
+        .map_err(|source| RunError::Io {
+            what: "finding a free port on",
+            path: PathBuf::from("127.0.0.1"),
+            source,
+        })?
+        .port();
+    Ok(format!("udpm://239.255.76.67:{port}?ttl=0"))
+}
+
+/// Queues every message of `channel`.
+fn queue<M: LcmType + 'static>(
+    lcm: &mut Transport,
+    channel: Channel<M>,
+) -> Result<Rc<RefCell<VecDeque<M>>>, TransportError> {
+    let inbox: Rc<RefCell<VecDeque<M>>> = Rc::default();
+    let sink = Rc::clone(&inbox);
+    lcm.subscribe(channel, move |m: M| sink.borrow_mut().push_back(m))?;
+    Ok(inbox)
+}
+
+/// Counts the messages of `channel`.
+fn count<M: LcmType + 'static>(
+    lcm: &mut Transport,
+    channel: Channel<M>,
+) -> Result<Rc<RefCell<u64>>, TransportError> {
+    let n: Rc<RefCell<u64>> = Rc::default();
+    let sink = Rc::clone(&n);
+    lcm.subscribe(channel, move |_: M| *sink.borrow_mut() += 1)?;
+    Ok(n)
+}
+
+/// Starts `hil node NODE` for the run.
+fn spawn(node: &'static str, url: &str, options: &RunOptions) -> Result<Child, RunError> {
+    let file = |ext: &str| {
+        let path = options.out_dir.join(format!("{node}.{ext}"));
+        File::create(&path).map_err(|source| RunError::Io {
+            what: "creating",
+            path,
+            source,
+        })
+    };
+    let mut command = Command::new(&options.exe);
+    command
+        .arg("node")
+        .arg(node)
+        .arg(&options.scenario_path)
+        .args(["--lcm-url", url])
+        .stdin(Stdio::null())
+        .stdout(file("out")?)
+        .stderr(file("log")?);
+    match node {
+        "planner" => {
+            command
+                .args(["--latency", &options.latency.to_string()])
+                .args(["--grasp-s", &options.grasp_s.to_string()]);
+        }
+        "sim" => {
+            command.arg("--mjcf").arg(&options.mjcf);
+        }
+        _ => {}
+    }
+    command.spawn().map_err(|source| RunError::Io {
+        what: "starting",
+        path: options.exe.clone(),
+        source,
+    })
+}
+
+/// The first process that has exited, as the reason the run ends.
+fn exited(children: &mut [(&'static str, Child)]) -> Option<String> {
+    children.iter_mut().find_map(|(node, child)| {
+        child
+            .try_wait()
+            .ok()
+            .flatten()
+            .map(|status| format!("the {node} process exited ({status})"))
+    })
+}
+
+/// `HIL_STOP` for `reason`, then each process that has not stopped within the grace time
+/// killed; every process is waited for, so none is left behind.
+fn stop(
+    lcm: &Transport,
+    reason: &str,
+    children: &mut [(&'static str, Child)],
+) -> Result<(), RunError> {
+    let message = HilStop {
+        utime: 0,
+        reason: reason.into(),
+    };
+    let deadline = Instant::now() + GRACE;
+    loop {
+        lcm.publish(HIL_STOP, &message)?;
+        let mut running = 0;
+        for (_, child) in children.iter_mut() {
+            running += usize::from(matches!(child.try_wait(), Ok(None)));
+        }
+        if running == 0 || Instant::now() > deadline {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    for (node, child) in children.iter_mut() {
+        if matches!(child.try_wait(), Ok(None)) {
+            eprintln!("the {node} process did not stop within {GRACE:?}: killing it");
+            // It may exit between the check and the signal; either way it is waited for.
+            let _ = child.kill();
+        }
+        child.wait().map_err(|source| RunError::Io {
+            what: "waiting for the process",
+            path: PathBuf::from(*node),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// What `node` printed last: its counts as JSON, or its last log line when it printed none.
+fn node_outcome(dir: &Path, node: &str) -> serde_json::Value {
+    let read = |ext: &str| std::fs::read_to_string(dir.join(format!("{node}.{ext}")));
+    let counts = read("out").ok().and_then(|text| {
+        text.lines()
+            .rev()
+            .find_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
+    });
+    counts.unwrap_or_else(|| {
+        let last = read("log")
+            .ok()
+            .and_then(|text| text.lines().last().map(str::to_owned))
+            .unwrap_or_default();
+        serde_json::json!({ "error": last })
+    })
+}

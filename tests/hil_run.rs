@@ -1,0 +1,391 @@
+//! The orchestrated run, `hil SCENARIO`, as a user starts it: a bad scenario stops it before any
+//! process starts; a run writes its report and leaves no process behind, whether it ends by its
+//! time limit or because a process died; two runs at once each hear only their own processes;
+//! bytes that are no message are counted and skipped by every process.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use support::{private_url, root};
+
+/// [`shipped_in`] for box_90deg.
+fn scenario_in(dir: &Path, name: &str, limit_s: f64) -> PathBuf {
+    shipped_in("box_90deg", dir, name, limit_s)
+}
+
+/// The shipped scenario `shipped` with its time limit set to `limit_s` (s), written into `dir`
+/// as `name` (its name then, as no other test's: its processes can be told from any other run's).
+fn shipped_in(shipped: &str, dir: &Path, name: &str, limit_s: f64) -> PathBuf {
+    let file = root().join(format!("scenarios/{shipped}.toml"));
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("time_limit_s") && *l != format!("name = \"{shipped}\""))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let limit = format!("time_limit_s = {limit_s:?}");
+    if text.contains("[sim]") {
+        text = text.replace("[sim]", &format!("[sim]\n{limit}"));
+    } else {
+        text += &format!("[sim]\n{limit}\n");
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `hil` with `args`, from the repository's root.
+fn hil(args: &[&std::ffi::OsStr]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_hil"));
+    command.args(args).current_dir(root());
+    command
+}
+
+/// The processes whose command line has `needle` as one of its arguments.
+fn processes_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        if cmdline
+            .split(|&b| b == 0)
+            .any(|arg| arg == needle.as_bytes())
+        {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+fn report(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("report.json")).expect("report.json");
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn a_bad_scenario_exits_with_one_line_before_any_process_starts() {
+    let good = std::fs::read_to_string(root().join("scenarios/box_90deg.toml")).unwrap();
+    let cases = [
+        (
+            "unknown key",
+            good.replace("[object]", "[object]\ncolour = \"red\""),
+        ),
+        ("negative mass", good.replace("mass = 10.0", "mass = -10.0")),
+        (
+            "zero friction",
+            good.replace("friction = 0.5", "friction = 0.0"),
+        ),
+        (
+            "malformed pose",
+            good.replace("pose = [0.0, 1.13, 90.0]", "pose = [0.0, 90.0]"),
+        ),
+        (
+            "unknown shape",
+            good.replace("shape = \"box\"", "shape = \"torus\""),
+        ),
+        ("TOML syntax", good.replace("mass = 10.0", "mass = = 10.0")),
+    ];
+    for (what, text) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, text).unwrap();
+        let out = dir.path().join("out");
+        let output = hil(&[path.as_os_str(), "--out".as_ref(), out.as_os_str()])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(1), "{what}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{what}: {stderr}");
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains("bad.toml"),
+            "{what}: {stderr}"
+        );
+        assert!(!out.exists(), "{what}: the run began");
+    }
+}
+
+#[test]
+fn a_run_to_its_time_limit_reports_and_leaves_no_process() {
+    let dir = tempfile::tempdir().unwrap();
+    // The box between the palms on its side faces (box_90deg's start contacts are under it, at
+    // the edge of the arms' reach: see the README).
+    let path = shipped_in("box_passive_partner", dir.path(), "time_limit_run", 4.45);
+    let out = dir.path().join("out");
+    // The partner holds the box while the hands grasp it, until the plan would take over at
+    // the time limit.
+    let output = hil(&[
+        path.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--grasp-s".as_ref(),
+        "4.5".as_ref(),
+        "--latency".as_ref(),
+        "zero".as_ref(),
+    ])
+    .output()
+    .unwrap();
+    assert_eq!(output.status.code(), Some(2), "{output:?}");
+    let r = report(&out);
+    assert_eq!(r["ended"], "the time limit of 4.45 s", "{r}");
+    assert!(out.join("run.svg").exists());
+    assert_eq!(
+        (&r["reached"], &r["dropped"]),
+        (&false.into(), &false.into())
+    );
+    assert!(r["sim_time_s"].as_f64().unwrap() >= 4.45, "{r}");
+    for key in [
+        "scenario",
+        "final_pose",
+        "goal_pose",
+        "wall_time_s",
+        "realtime_factor",
+        "latency",
+        "first_plan_s",
+        "regrasps",
+        "regrasp_events",
+        "replans",
+        "max_tracking_error_m",
+        "min_contact_margin",
+        "faults",
+        "messages",
+    ] {
+        assert!(r.get(key).is_some(), "no {key} in {r}");
+    }
+    assert_eq!(r["goal_pose"][2], 90.0);
+    // Every process heard the stop and said what it did.
+    for node in ["human", "planner", "ik", "sim"] {
+        assert_eq!(r["nodes"][node]["stop_reason"], r["ended"], "{node}: {r}");
+        assert_eq!(r["nodes"][node]["rejected"], 0, "{node}: {r}");
+    }
+    // Lockstep: one wrench and one command for every tick the simulator ran (the last tick's
+    // may come after the stop).
+    let sim = &r["nodes"]["sim"];
+    assert_eq!(sim["missed_commands"], 0, "{r}");
+    let ticks = sim["ticks"].as_u64().unwrap();
+    for answers in [&sim["wrenches"], &sim["commands"]] {
+        assert!(ticks - answers.as_u64().unwrap() <= 1, "{r}");
+    }
+    // The partner held the box while the hands closed on it: at the end both touch it, and
+    // the box is where it started.
+    assert_eq!(
+        r["nodes"]["human"]["holds"], r["nodes"]["human"]["wrenches"],
+        "{r}"
+    );
+    let ik = &r["nodes"]["ik"];
+    assert_eq!(ik["tracking"], 0, "{r}");
+    assert!(
+        ik["grasping"].as_u64().unwrap() > ik["ticks"].as_u64().unwrap() / 2,
+        "{r}"
+    );
+    assert!(r["first_plan_s"].as_f64().unwrap() > 0.0, "{r}");
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let last: Vec<f64> = trace
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        last[7] > 0.0 && last[8] > 0.0,
+        "both hands touch the box: {last:?}"
+    );
+    assert!(
+        (last[2] - 1.13).abs() < 0.01 && last[3].abs() < 1.0,
+        "{last:?}"
+    );
+    assert!(processes_with(path.to_str().unwrap()).is_empty());
+}
+
+#[test]
+fn a_process_killed_mid_run_ends_the_run_with_no_process_left() {
+    for victim in ["ik", "planner"] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = scenario_in(dir.path(), &format!("kill_{victim}"), 60.0);
+        let out = dir.path().join("out");
+        // The partner holds the box all along: nothing but the kill can end the run.
+        let child = hil(&[
+            path.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--grasp-s".as_ref(),
+            "100".as_ref(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+        let needle = path.to_str().unwrap().to_owned();
+        // Wait until the run is under way (its simulator started), then kill the victim.
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let pid = loop {
+            let all = processes_with(&needle);
+            let found = all.iter().copied().find(|&pid| {
+                let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+                let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
+                args.contains(&victim.as_bytes()) && args.contains(&b"node".as_slice())
+            });
+            let sim_up = all.len() >= 5;
+            if let (Some(pid), true) = (found, sim_up) {
+                break pid;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the {victim} process never started"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        };
+        std::thread::sleep(Duration::from_secs(2));
+        Command::new("kill")
+            .args(["-9", &pid.to_string()])
+            .status()
+            .unwrap();
+        let output = support::output_within(child, Duration::from_secs(60));
+        assert_eq!(output.status.code(), Some(2), "{victim}: {output:?}");
+        let r = report(&out);
+        let ended = r["ended"].as_str().unwrap();
+        assert!(
+            ended == format!("the {victim} process exited (signal: 9 (SIGKILL))")
+                || ended == "a fault",
+            "{victim}: {r}"
+        );
+        assert!(
+            processes_with(&needle).is_empty(),
+            "{victim}: a process was left"
+        );
+    }
+}
+
+#[test]
+fn two_runs_at_once_hear_only_their_own_processes_and_skip_garbage() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<(PathBuf, PathBuf, String)> = ["first", "second"]
+        .iter()
+        .map(|name| {
+            let path = scenario_in(dir.path(), name, 5.0);
+            (path, dir.path().join(format!("out_{name}")), private_url())
+        })
+        .collect();
+    let children: Vec<Child> = runs
+        .iter()
+        .map(|(path, out, url)| {
+            hil(&[
+                path.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+                "--lcm-url".as_ref(),
+                url.as_ref(),
+                "--grasp-s".as_ref(),
+                "100".as_ref(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+        })
+        .collect();
+    // Garbage on every channel of the first run while it runs.
+    let lcm = dcm_msgs::Transport::open(&runs[0].2).unwrap();
+    let channels = [
+        "ROBOT_STATE",
+        "ROBOT_COMMAND",
+        "OBJECT_STATE",
+        "PARTNER_WRENCH",
+        "PARTNER_INTENT",
+        "HIL_EVENT",
+        "DCM_PLAN",
+    ];
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    for round in 0..40 {
+        std::thread::sleep(Duration::from_millis(100));
+        for channel in channels {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let bytes: Vec<u8> = (0..(8 + round % 24))
+                .map(|k| (seed >> (k % 8 * 8)) as u8)
+                .collect();
+            lcm.publish_bytes(channel, &bytes).unwrap();
+        }
+    }
+    for child in children {
+        let output = support::output_within(child, Duration::from_secs(300));
+        assert_eq!(output.status.code(), Some(2), "{output:?}");
+    }
+    for (k, (_, out, _)) in runs.iter().enumerate() {
+        let r = report(out);
+        let nodes = &r["nodes"];
+        // Each human and IK heard exactly their own simulator's ticks (the last one may be
+        // published after they stopped); another run's would double them.
+        let ticks = nodes["sim"]["ticks"].as_u64().unwrap();
+        for heard in [&nodes["human"]["object_states"], &nodes["ik"]["ticks"]] {
+            let heard = heard.as_u64().unwrap();
+            assert!(heard <= ticks && ticks - heard <= 1, "{r}");
+        }
+        for node in ["human", "planner", "ik", "sim"] {
+            let rejected = nodes[node]["rejected"].as_u64().unwrap();
+            if k == 0 {
+                assert!(
+                    rejected > 0,
+                    "{node} of the first run counted no garbage: {r}"
+                );
+            } else {
+                assert_eq!(
+                    rejected, 0,
+                    "{node} of the second run heard the first's: {r}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn box_goal_change_reaches_the_partners_new_goal_without_a_drop() {
+    // Figs. 17/18's task: the partner wants 150 deg, then -55 deg from 8 s. Toward 150 deg the
+    // planner finds no start contacts (the leading partner's issue); toward -55 deg it plans, the
+    // partner holds the box while the hands grasp it, and the dyad turns it there.
+    let dir = tempfile::tempdir().unwrap();
+    let path = shipped_in("box_goal_change", dir.path(), "goal_change_run", 60.0);
+    let out = dir.path().join("out");
+    let output = hil(&[
+        path.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--latency".as_ref(),
+        "fixed:50".as_ref(),
+    ])
+    .output()
+    .unwrap();
+    let r = report(&out);
+    assert_eq!(output.status.code(), Some(0), "{r}");
+    assert_eq!(
+        (&r["reached"], &r["dropped"]),
+        (&true.into(), &false.into()),
+        "{r}"
+    );
+    assert_eq!(r["ended"], "reached the goal");
+    let phi = r["final_pose"][2].as_f64().unwrap();
+    assert!((phi + 55.0).abs() <= 5.0, "{r}");
+    // The run's first plan is the one toward the new goal, after the partner changed it.
+    let plans: Vec<&serde_json::Value> = r["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e[2] == "plan")
+        .collect();
+    assert_eq!(plans.len(), 1, "{r}");
+    assert!(plans[0][0].as_f64().unwrap() >= 8.0, "{r}");
+    assert!(
+        plans[0][3].as_str().unwrap().contains("toward -55.0 deg"),
+        "{r}"
+    );
+    assert!(r["first_plan_s"].as_f64().unwrap() > 0.0, "{r}");
+    assert!(r["faults"].as_array().unwrap().is_empty(), "{r}");
+}
