@@ -107,10 +107,10 @@ pub fn run(
     let segments = queue(&mut lcm, DCM_PLAN)?;
     let events = queue(&mut lcm, HIL_EVENT)?;
     let counted = [
-        count(&mut lcm, ROBOT_STATE)?,
-        count(&mut lcm, ROBOT_COMMAND)?,
-        count(&mut lcm, PARTNER_WRENCH)?,
-        count(&mut lcm, PARTNER_INTENT)?,
+        (ROBOT_STATE.name(), count(&mut lcm, ROBOT_STATE)?),
+        (ROBOT_COMMAND.name(), count(&mut lcm, ROBOT_COMMAND)?),
+        (PARTNER_WRENCH.name(), count(&mut lcm, PARTNER_WRENCH)?),
+        (PARTNER_INTENT.name(), count(&mut lcm, PARTNER_INTENT)?),
     ];
     let mut messages: BTreeMap<String, u64> = BTreeMap::new();
 
@@ -185,12 +185,8 @@ pub fn run(
     }
     let wall_time_s = begun.elapsed().as_secs_f64();
     stop(&lcm, &ended, &mut children)?;
-    for (channel, n) in [ROBOT_STATE.name(), ROBOT_COMMAND.name()]
-        .into_iter()
-        .chain([PARTNER_WRENCH.name(), PARTNER_INTENT.name()])
-        .zip(&counted)
-    {
-        messages.insert(channel.into(), *n.borrow());
+    for (channel, n) in &counted {
+        messages.insert((*channel).into(), *n.borrow());
     }
     let nodes = NODES
         .iter()

@@ -33,7 +33,8 @@ pub struct IkCounts {
     pub grasping: u64,
     /// Ticks that tracked a plan (the rest grasped or held the posture).
     pub tracking: u64,
-    /// Tracking ticks whose targets were out of reach or drove a joint to its limit.
+    /// Grasping or tracking ticks whose targets were out of reach or drove a joint to its
+    /// limit.
     pub out_of_reach: u64,
     pub segments: u64,
     pub rejected: u64,
@@ -47,7 +48,7 @@ pub enum IkNodeError {
     Transport(#[from] TransportError),
     #[error(transparent)]
     Robot(#[from] RobotError),
-    #[error("the plans' object: {0}")]
+    #[error("the plans' object")]
     Object(#[from] ModelError),
     #[error("ROBOT_STATE names no joint {0}, which the IK drives")]
     UnknownJoint(String),
