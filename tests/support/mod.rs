@@ -56,10 +56,13 @@ pub fn object_state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState
     }
 }
 
-/// A udpm URL on loopback whose port no other test uses: one the OS hands out as free.
+/// A udpm URL on loopback whose port no other test uses: below the kernel's ephemeral range
+/// (so no socket the OS hands out holds it while LCM binds it), one per call in this process,
+/// the process's id spreading test binaries apart.
 pub fn private_url() -> String {
-    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-    let port = socket.local_addr().unwrap().port();
+    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 20;
+    let port = 20_000 + (std::process::id() % 600) * 20 + call;
     format!("udpm://239.255.76.67:{port}?ttl=0")
 }
 
