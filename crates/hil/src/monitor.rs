@@ -319,14 +319,27 @@ impl RunMonitor {
         self.object.friction() * push - along.abs()
     }
 
+    /// Each plan heard with the end of the time it ran: the next plan's take-over, or the latest
+    /// object state's time (s). A plan runs from its own take-over.
+    fn stretches(&self) -> impl Iterator<Item = (&HeardPlan, f64)> {
+        let end_s = self.sim_time();
+        let untils = self
+            .plans
+            .values()
+            .skip(1)
+            .map(|p| p.takeover_s)
+            .chain(std::iter::once(end_s));
+        self.plans
+            .values()
+            .zip(untils)
+            .map(move |(p, until)| (p, until.min(end_s)))
+    }
+
     /// The spans `[start, end]` (s of simulated time) in which each hand (`[left, right]`) was
     /// planned off the surface, in the stretches of time each plan ran.
     pub fn swing_bands(&self) -> [Vec<[f64; 2]>; 2] {
-        let end_s = self.sim_time();
         let mut bands = [Vec::new(), Vec::new()];
-        let plans: Vec<&HeardPlan> = self.plans.values().collect();
-        for (k, heard) in plans.iter().enumerate() {
-            let until = plans.get(k + 1).map_or(end_s, |p| p.takeover_s).min(end_s);
+        for (heard, until) in self.stretches() {
             for (hand, out) in bands.iter_mut().enumerate() {
                 for [a, b] in crate::plot::swing_phases(&heard.plan, hand) {
                     let (a, b) = (heard.takeover_s + a, (heard.takeover_s + b).min(until));
@@ -342,21 +355,8 @@ impl RunMonitor {
     /// Every contact change the run executed: in each plan's own stretch of time (from its
     /// take-over to the next plan's), each landing of a hand on a new contact.
     fn regrasps(&self) -> Vec<RegraspEvent> {
-        let end_s = self.sim_time();
-        let stretches: Vec<(&HeardPlan, f64)> = self
-            .plans
-            .values()
-            .zip(
-                self.plans
-                    .values()
-                    .skip(1)
-                    .map(|p| p.takeover_s)
-                    .chain(std::iter::once(end_s)),
-            )
-            .map(|(p, until)| (p, until.min(end_s)))
-            .collect();
         let mut events = Vec::new();
-        for (heard, until) in stretches {
+        for (heard, until) in self.stretches() {
             for (hand, name) in [(0usize, "left"), (1, "right")] {
                 let ends: Vec<(f64, EndEffector)> = heard
                     .plan

@@ -256,13 +256,8 @@ fn median_gap_us(instants: &[Instant]) -> Option<f64> {
 
 /// A udpm URL on loopback (`ttl=0`) on a port the OS says is free: no other run hears it.
 fn own_url() -> Result<String, RunError> {
-    let socket = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|source| RunError::Io {
-        what: "finding a free port on",
-        path: PathBuf::from("127.0.0.1"),
-        source,
-    })?;
-    let port = socket
-        .local_addr()
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|socket| socket.local_addr())
         .map_err(|source| RunError::Io {
             what: "finding a free port on",
             path: PathBuf::from("127.0.0.1"),
