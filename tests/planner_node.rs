@@ -311,3 +311,43 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["plans"], 2, "{counts}");
 }
+
+#[test]
+fn a_plan_with_no_segment_is_reported_failed_so_the_simulator_does_not_wait_for_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("follower_turn.toml");
+    std::fs::write(&path, support::box_scenario("follower_turn", 90.0, PARTNER)).unwrap();
+    let path = path.display().to_string();
+    let url = private_url();
+    let args = ["planner", &path, "--lcm-url", &url, "--latency", "fixed:40"];
+    let mut node = Node::start(&args);
+    let mut lcm = Transport::open(&url).unwrap();
+    let plans: Rc<RefCell<Vec<DcmPlan>>> = Rc::default();
+    let events: Rc<RefCell<Vec<HilEvent>>> = Rc::default();
+    let sink = Rc::clone(&plans);
+    lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push(m))
+        .unwrap();
+    let sink = Rc::clone(&events);
+    lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
+        .unwrap();
+    // The object is already at the goal: the outer level has nothing to plan.
+    let at_goal = [START[0], START[1], 90f64.to_radians()];
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !events.borrow().iter().any(|e| e.kind == "plan_failed") {
+        assert!(Instant::now() < deadline, "{:?}", events.borrow());
+        lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
+        lcm.publish(OBJECT_STATE, &support::object_state(0.0, at_goal, [0.0; 3]))
+            .unwrap();
+        lcm.handle_timeout(Duration::from_millis(200)).unwrap();
+    }
+    let events = events.borrow();
+    let announced = events.iter().position(|e| e.kind == "planning");
+    let failed = events.iter().position(|e| e.kind == "plan_failed");
+    assert!(announced.is_some() && announced < failed, "{events:?}");
+    let failed = &events[failed.unwrap()];
+    assert!(failed.message.contains("no segment"), "{failed:?}");
+    assert!(plans.borrow().is_empty(), "{:?}", plans.borrow());
+    support::stop(&lcm, 0);
+    let counts = node.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["plans"], 0, "{counts}");
+}

@@ -301,9 +301,18 @@ pub fn run(
                 }
             };
             next_id += 1;
+            // A plan with no first segment hands nothing out; the simulator, told to wait
+            // for it, must hear that it failed.
+            let planned = planned.and_then(|mut plan| match plan.stream.next() {
+                Some(first) => Ok((plan, first)),
+                None => Err((
+                    "the plan has no segment (the object is in the goal's discrete state)"
+                        .to_owned(),
+                    Some(Box::new(plan.stream.into_library())),
+                )),
+            });
             match planned {
-                Ok(mut plan) => {
-                    let first = plan.stream.next();
+                Ok((mut plan, first)) => {
                     if fresh {
                         // A plan from the measured state takes effect after the planning time,
                         // the first one after the grasp as well.
@@ -312,7 +321,7 @@ pub fn run(
                             plan.takeover_utime += micros(grasp);
                         }
                     }
-                    publish_next(lcm, &mut plan, first, now.utime, &mut counts)?;
+                    publish_next(lcm, &mut plan, Some(first), now.utime, &mut counts)?;
                     counts.plans += 1;
                     let latency = begun.elapsed().as_secs_f64();
                     let message = format!(
