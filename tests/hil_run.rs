@@ -1,7 +1,8 @@
 //! The orchestrated run, `hil SCENARIO`, as a user starts it: a bad scenario stops it before any
 //! process starts; a run writes its report and leaves no process behind, whether it ends by its
-//! time limit or because a process died; two runs at once each hear only their own processes;
-//! bytes that are no message are counted and skipped by every process.
+//! time limit or because a process died; two runs at once each hear only their own processes,
+//! and with a fixed planning latency run bit-identically; bytes that are no message are counted
+//! and skipped by every process; box_90deg and box_goal_change reach their goals.
 
 mod support;
 
@@ -400,4 +401,77 @@ fn box_goal_change_reaches_the_partners_new_goal_without_a_drop() {
         "{r}"
     );
     assert!(latencies.iter().all(|l| *l > 0.0 && *l < 60.0), "{r}");
+}
+
+/// Runs `scenario` with a fixed planning latency into `out`.
+fn fixed_latency_run(scenario: &Path, out: &Path) -> Command {
+    hil(&[
+        scenario.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--latency".as_ref(),
+        "fixed:50".as_ref(),
+    ])
+}
+
+#[test]
+fn box_90deg_regrasps_and_reaches_the_goal_without_a_drop() {
+    // Fig. 19's task: the partner leads the box to 90 deg; the hands start on the side faces,
+    // and the left one moves under the box on the way.
+    let dir = tempfile::tempdir().unwrap();
+    let path = shipped_in("box_90deg", dir.path(), "box_90deg_run", 60.0);
+    let out = dir.path().join("out");
+    let output = fixed_latency_run(&path, &out).output().unwrap();
+    let r = report(&out);
+    assert_eq!(output.status.code(), Some(0), "{r}");
+    assert_eq!(
+        (&r["reached"], &r["dropped"], &r["ended"]),
+        (&true.into(), &false.into(), &"reached the goal".into()),
+        "{r}"
+    );
+    let [x, z, phi] = [0, 1, 2].map(|i| r["final_pose"][i].as_f64().unwrap());
+    assert!(
+        (phi - 90.0).abs() <= 5.0 && x.hypot(z - 1.13) <= 0.05,
+        "{r}"
+    );
+    let regrasps = r["regrasp_events"].as_array().unwrap();
+    assert!(
+        regrasps.iter().any(|g| g["hand"] == "left"),
+        "a regrasp of the left arm: {r}"
+    );
+    assert!(r["faults"].as_array().unwrap().is_empty(), "{r}");
+}
+
+#[test]
+fn two_lockstep_runs_with_a_fixed_latency_at_once_are_bit_identical() {
+    // Each loads the other's cores: the planner decides on every state before the simulator
+    // goes on (PLANNER_STATUS), so neither run depends on how fast its planner keeps up.
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<(PathBuf, Child)> = ["same_a", "same_b"]
+        .into_iter()
+        .map(|name| {
+            let path = shipped_in("box_goal_change", dir.path(), name, 12.0);
+            let out = dir.path().join(name);
+            let child = fixed_latency_run(&path, &out)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            (out, child)
+        })
+        .collect();
+    let traces: Vec<String> = runs
+        .into_iter()
+        .map(|(out, mut child)| {
+            child.wait().unwrap();
+            std::fs::read_to_string(out.join("trace.csv")).unwrap()
+        })
+        .collect();
+    // 12 s at 20 Hz, a plan in effect from the goal change at 8 s on.
+    assert!(traces[0].lines().count() > 200, "{}", traces[0]);
+    assert!(
+        traces[0].lines().any(|l| !l.contains("NaN")),
+        "no plan took over"
+    );
+    assert!(traces[0] == traces[1], "the two runs' traces differ");
 }

@@ -155,9 +155,9 @@ mod tests {
             "{late:?}"
         );
         assert!((late.fx - 350.0 * 0.1).abs() < 1e-12, "{late:?}");
-        // Its own damping too: 0.7 N m s/rad against the model's 1.
-        let moving = human.wrench(1.0, &rest, &Pose::new(0.0, 0.0, 1.0));
-        assert!((moving.tau - (early.tau - 0.7)).abs() < 1e-12);
+        // Its own damping too: 42 N m s/rad against the model's 60, at 0.1 rad/s.
+        let moving = human.wrench(1.0, &rest, &Pose::new(0.0, 0.0, 0.1));
+        assert!((moving.tau - (early.tau - 4.2)).abs() < 1e-12);
     }
 
     /// box_90deg's leading spring asks K_phi pi/2 = 23.6 N m at the start. With a partner of
@@ -166,8 +166,8 @@ mod tests {
     #[test]
     fn it_pulls_with_the_models_bounded_wrench() {
         let text = include_str!("../../../scenarios/box_90deg.toml").replacen(
-            "damping = [50.0, 50.0, 1.0]",
-            "damping = [50.0, 50.0, 1.0]\nmax_torque_nm = 20.0",
+            "damping = [50.0, 50.0, 60.0]",
+            "damping = [50.0, 50.0, 60.0]\nmax_torque_nm = 20.0",
             1,
         );
         let scenario = Scenario::from_str(&text, "box_90deg.toml").unwrap();

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use dcm_msgs::{
     Channel, DCM_PLAN, HIL_EVENT, HIL_STOP, HilStop, LcmType, OBJECT_STATE, PARTNER_INTENT,
-    PARTNER_WRENCH, ROBOT_COMMAND, ROBOT_STATE, Transport, TransportError,
+    PARTNER_WRENCH, PLANNER_STATUS, ROBOT_COMMAND, ROBOT_STATE, Transport, TransportError,
 };
 use dcm_scenario::Scenario;
 
@@ -117,6 +117,7 @@ pub fn run(
         (ROBOT_COMMAND.name(), count(&mut lcm, ROBOT_COMMAND)?),
         (PARTNER_WRENCH.name(), count(&mut lcm, PARTNER_WRENCH)?),
         (PARTNER_INTENT.name(), count(&mut lcm, PARTNER_INTENT)?),
+        (PLANNER_STATUS.name(), count(&mut lcm, PLANNER_STATUS)?),
     ];
     let mut messages: BTreeMap<String, u64> = BTreeMap::new();
 
@@ -326,6 +327,9 @@ fn spawn(node: &'static str, url: &str, options: &RunOptions) -> Result<Child, R
         }
         "sim" => {
             command.arg("--mjcf").arg(&options.mjcf);
+            if options.latency != Latency::Measured {
+                command.arg("--await-planner");
+            }
         }
         _ => {}
     }

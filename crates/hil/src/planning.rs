@@ -27,10 +27,12 @@ use serde::Serialize;
 /// the planner's boxes are used until it does.
 pub const REACH: HandLimits = box_task::reach_boxes(box_task::PLANNER_REACH_FLOOR);
 
-/// Where the hands first hold the object: below its centre, this far below the horizontal on
-/// either side (rad) in the world frame — the paper's box held under its bottom face 0.252 m
-/// either side of the centre (atan(0.18 / 0.252) = 35.5 deg).
-pub const START_HAND_DEPRESSION: f64 = 0.6202;
+/// Where the hands first hold the object: this far below the horizontal on either side of its
+/// centre (rad, world frame). At 0 the palms are on the box's side faces at the centre's height,
+/// the paper's initial grasp (Fig. 19) and the IK's rest posture (`dcm_robot::ik`); from there
+/// the outer level plans box_90deg with a regrasp, where hands under the bottom face (35.5 deg)
+/// put the robot at the floor of its reach and turn with the box out of it.
+pub const START_HAND_DEPRESSION: f64 = 0.0;
 
 /// Largest jump allowed between consecutive segments when joining them (m, m/s, rad): each
 /// segment starts from the last knot of the one before, so any jump is a planner bug.

@@ -173,3 +173,5 @@ pub const HIL_EVENT: Channel<HilEvent> = Channel::new("HIL_EVENT");
 pub const HIL_STOP: Channel<HilStop> = Channel::new("HIL_STOP");
 /// The robot's hybrid plan, segment by segment as it is ready, planner -> IK.
 pub const DCM_PLAN: Channel<DcmPlan> = Channel::new("DCM_PLAN");
+/// The planner has decided on an object state (fixed or zero latency), planner -> sim.
+pub const PLANNER_STATUS: Channel<PlannerStatus> = Channel::new("PLANNER_STATUS");

@@ -27,6 +27,7 @@ fn generated_hashes() -> Vec<(&'static str, u64, u64)> {
         row::<HilStop>(),
         row::<DcmPlanKnot>(),
         row::<DcmPlan>(),
+        row::<PlannerStatus>(),
         row::<fixture::Sample>(),
         row::<fixture::Nested>(),
     ]

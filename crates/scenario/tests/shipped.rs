@@ -1,5 +1,5 @@
-//! Every file in the project's `scenarios/` folder parses, and the shipped ones hold the values of
-//! the paper's experiments (Sec. VIII).
+//! Every file in the project's `scenarios/` folder parses, and the shipped ones hold the tasks of
+//! the paper's experiments (Sec. VIII) with the project's partner.
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -19,15 +19,17 @@ fn deg(value: f64) -> f64 {
     value.to_radians()
 }
 
-const PAPER_PARTNER_K: AxisGains = AxisGains {
+/// The leading partner of the shipped scenarios: a hand's impedance in x and z, and in phi a
+/// spring toward the goal with a damping that sets the person's pace (D / K = 4 s).
+const LEADING_PARTNER_K: AxisGains = AxisGains {
     x: 500.0,
     z: 500.0,
     phi: 15.0,
 };
-const PAPER_PARTNER_D: AxisGains = AxisGains {
+const LEADING_PARTNER_D: AxisGains = AxisGains {
     x: 50.0,
     z: 50.0,
-    phi: 1.0,
+    phi: 60.0,
 };
 
 #[test]
@@ -88,8 +90,8 @@ fn box_90deg_is_the_papers_main_task() {
     );
     assert_eq!(s.goal.phi, deg(90.0));
     assert_eq!((s.goal.x, s.goal.z), (0.0, 1.13));
-    assert_eq!(s.partner.stiffness, PAPER_PARTNER_K);
-    assert_eq!(s.partner.damping, PAPER_PARTNER_D);
+    assert_eq!(s.partner.stiffness, LEADING_PARTNER_K);
+    assert_eq!(s.partner.damping, LEADING_PARTNER_D);
     assert_eq!(s.partner.load_share, 0.0);
     assert!(s.partner.changes.is_empty());
     assert_eq!(s.planner, PlannerParams::default());
@@ -133,7 +135,7 @@ fn box_goal_change_turns_150_into_minus_55() {
     assert_eq!(s.intent_at(change.at_s - 1e-3).goal.phi, deg(150.0));
     assert_eq!(s.intent_at(change.at_s).goal.phi, deg(-55.0));
     // The change names no gains, so the initial ones stay in effect.
-    assert_eq!(s.intent_at(change.at_s).stiffness, PAPER_PARTNER_K);
+    assert_eq!(s.intent_at(change.at_s).stiffness, LEADING_PARTNER_K);
 }
 
 #[test]
@@ -153,7 +155,7 @@ fn passive_partner_has_no_rotational_gains() {
     assert_eq!(s.partner.damping.phi, 0.0);
     assert_eq!(
         (s.partner.stiffness.x, s.partner.damping.z),
-        (PAPER_PARTNER_K.x, PAPER_PARTNER_D.z)
+        (LEADING_PARTNER_K.x, LEADING_PARTNER_D.z)
     );
     assert_eq!(s.goal.phi, deg(90.0));
 }

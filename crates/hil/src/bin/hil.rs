@@ -129,6 +129,10 @@ enum Node {
         /// Wall time a tick waits for its command and wrench before the watchdog's fault (s).
         #[arg(long, default_value_t = 2.0)]
         watchdog_s: f64,
+        /// Publish no tick before the planner has decided on the one before (`PLANNER_STATUS`),
+        /// as a run with a fixed or zero planning latency needs to be reproducible.
+        #[arg(long)]
+        await_planner: bool,
     },
 }
 
@@ -233,7 +237,10 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             serde_json::to_string(&counts)?
         }
         Node::Sim {
-            mjcf, watchdog_s, ..
+            mjcf,
+            watchdog_s,
+            await_planner,
+            ..
         } => {
             let watchdog = seconds("--watchdog-s", *watchdog_s)?;
             let world = dcm_hil::scene::robot_world(&scenario, mjcf)?;
@@ -244,8 +251,16 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
                     nodes::sim::Clock::Realtime(scenario.sim.realtime_factor)
                 }
             };
-            let counts = nodes::sim::run(&mut lcm, world, steps, clock, watchdog, idle)
-                .context("sim node")?;
+            let counts = nodes::sim::run(
+                &mut lcm,
+                world,
+                steps,
+                clock,
+                *await_planner,
+                watchdog,
+                idle,
+            )
+            .context("sim node")?;
             serde_json::to_string(&counts)?
         }
     };

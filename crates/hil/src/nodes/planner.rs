@@ -20,18 +20,21 @@
 //! contacts and the partner holds the object still. A replan on a new intent takes over where
 //! the handed-out segments end.
 
+use std::cell::RefCell;
+use std::collections::VecDeque;
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_model::{Knot, PartnerModel, Phase, Plan, Pose};
 use dcm_msgs::{
     DCM_PLAN, DcmPlan, DcmPlanKnot, HIL_EVENT, HilEvent, OBJECT_STATE, ObjectState, PARTNER_INTENT,
-    PartnerIntent, Transport, TransportError,
+    PLANNER_STATUS, PartnerIntent, PlannerStatus, Transport, TransportError,
 };
 use dcm_planner::{PrimitiveLibrary, SegmentResult, SegmentStatus, SegmentStream};
 use dcm_scenario::{AxisGains, PartnerSpec, PlanarPose, Scenario};
 use serde::Serialize;
 
-use super::{Heartbeat, Turn, latest};
+use super::{Heartbeat, Turn};
 use crate::plan_message::knot_message;
 use crate::planning::{PlanningError, held_start_contacts, inputs, inputs_with, prepare_library};
 
@@ -206,69 +209,133 @@ impl Current {
 /// Runs the planner for `scenario` (object, planner parameters, success tolerances) on `lcm`
 /// until `HIL_STOP`, handing out segments `horizon` ahead of the latest object state; gives up
 /// after `idle` without any message.
+///
+/// States and intents are taken in the order they were sent. With a fixed or zero latency the
+/// node decides on every object state and then publishes `PLANNER_STATUS` for it, so a
+/// simulator that waits for each decision (`hil node sim --await-planner`) makes a lockstep run
+/// that does not depend on how fast the planner keeps up; with the measured latency it decides
+/// on the newest state it has heard.
 pub fn run(
     lcm: &mut Transport,
     scenario: &Scenario,
     timing: Timing,
     idle: Duration,
 ) -> Result<PlannerCounts, PlannerNodeError> {
-    let Timing {
-        horizon,
-        latency,
-        grasp,
-        deviation,
-    } = timing;
-    let states = latest(lcm, OBJECT_STATE)?;
-    let intents = latest(lcm, PARTNER_INTENT)?;
+    let heard: Rc<RefCell<VecDeque<Heard>>> = Rc::default();
+    let sink = Rc::clone(&heard);
+    lcm.subscribe(OBJECT_STATE, move |m: ObjectState| {
+        sink.borrow_mut().push_back(Heard::State(m))
+    })?;
+    let sink = Rc::clone(&heard);
+    lcm.subscribe(PARTNER_INTENT, move |m: PartnerIntent| {
+        sink.borrow_mut().push_back(Heard::Intent(m))
+    })?;
+    let acknowledge = timing.latency != Latency::Measured;
     let mut heartbeat = Heartbeat::new(lcm, idle)?;
-    let mut counts = PlannerCounts::default();
-    let mut library: Option<PrimitiveLibrary> = None;
-    let mut current: Option<Current> = None;
-    let mut planned_for: Option<PartnerIntent> = None;
-    let (mut state, mut intent): (Option<ObjectState>, Option<PartnerIntent>) = (None, None);
-    let mut next_id = 0;
-    // When the last plan failed (µs of simulated time), while there is no plan to hand out.
-    let mut failed_at: Option<i64> = None;
+    let mut decider = Decider {
+        scenario,
+        timing,
+        library: None,
+        current: None,
+        planned_for: None,
+        next_id: 0,
+        failed_at: None,
+        counts: PlannerCounts::default(),
+    };
+    let mut intent: Option<PartnerIntent> = None;
     loop {
-        match heartbeat.turn(lcm, Duration::from_millis(10), &mut counts.rejected)? {
+        match heartbeat.turn(lcm, Duration::from_millis(10), &mut decider.counts.rejected)? {
             Turn::Go => {}
             Turn::Stop(reason) => {
-                counts.stop_reason = reason;
-                return Ok(counts);
+                decider.counts.stop_reason = reason;
+                return Ok(decider.counts);
             }
             Turn::Idle => return Err(PlannerNodeError::Idle(idle)),
         }
-        state = states.borrow_mut().take().or(state);
-        intent = intents.borrow_mut().take().or(intent);
-        let (Some(now), Some(wanted)) = (state.clone(), intent.clone()) else {
-            continue;
-        };
-        let new_intent = planned_for
+        let batch: Vec<Heard> = heard.borrow_mut().drain(..).collect();
+        let newest = batch.iter().rposition(|h| matches!(h, Heard::State(_)));
+        for (i, h) in batch.into_iter().enumerate() {
+            match h {
+                Heard::Intent(m) => intent = Some(m),
+                Heard::State(now) if acknowledge || Some(i) == newest => {
+                    if let Some(wanted) = &intent {
+                        decider.decide(lcm, &now, wanted)?;
+                    }
+                    if acknowledge {
+                        let plan_id = decider.current.as_ref().map_or(-1, |c| c.id);
+                        let status = PlannerStatus {
+                            utime: now.utime,
+                            plan_id,
+                        };
+                        lcm.publish(PLANNER_STATUS, &status)?;
+                    }
+                }
+                Heard::State(_) => {}
+            }
+        }
+    }
+}
+
+/// What the node hears, in the order it was sent.
+enum Heard {
+    State(ObjectState),
+    Intent(PartnerIntent),
+}
+
+/// The node's planning state between object states.
+struct Decider<'a> {
+    scenario: &'a Scenario,
+    timing: Timing,
+    library: Option<PrimitiveLibrary>,
+    /// The plan being handed out.
+    current: Option<Current>,
+    /// The intent of the newest plan made or tried.
+    planned_for: Option<PartnerIntent>,
+    next_id: i64,
+    /// When the last plan failed (µs of simulated time), while there is no plan to hand out.
+    failed_at: Option<i64>,
+    counts: PlannerCounts,
+}
+
+impl Decider<'_> {
+    /// Decides on `now` with the partner's intent `wanted`: plans anew or replans when there is
+    /// a cause (a new intent, a retry, the object off the plan or the plan ended off the goal),
+    /// then hands out the next segment when the receding horizon reaches it.
+    fn decide(
+        &mut self,
+        lcm: &Transport,
+        now: &ObjectState,
+        wanted: &PartnerIntent,
+    ) -> Result<(), TransportError> {
+        let new_intent = self
+            .planned_for
             .as_ref()
-            .is_none_or(|p| !same_intent(p, &wanted));
-        let retry =
-            current.is_none() && failed_at.is_some_and(|at| now.utime - at >= micros_f(RETRY_S));
+            .is_none_or(|p| !same_intent(p, wanted));
+        let retry = self.current.is_none()
+            && self
+                .failed_at
+                .is_some_and(|at| now.utime - at >= micros_f(RETRY_S));
         let cause = if new_intent {
             Some("new partner intent".to_owned())
         } else if retry {
             Some("a retry after a failed plan".to_owned())
         } else {
             let goal_tolerance = (
-                scenario.success.position_tol_m,
-                scenario.success.orientation_tol,
+                self.scenario.success.position_tol_m,
+                self.scenario.success.orientation_tol,
             );
-            current.as_ref().and_then(|c| {
-                c.deviation(&now, deviation)
-                    .or_else(|| c.ended_off_goal(&now, goal_tolerance))
+            self.current.as_ref().and_then(|c| {
+                c.deviation(now, self.timing.deviation)
+                    .or_else(|| c.ended_off_goal(now, goal_tolerance))
             })
         };
         if let Some(cause) = cause {
-            planned_for = Some(wanted.clone());
+            self.planned_for = Some(wanted.clone());
             let begun = Instant::now();
             // Until when the simulator may run before this plan is there: with a fixed latency
             // not at all (planning takes no simulated time, so a run is reproducible), else up
             // to its take-over when that is known before planning (a replan on a new intent).
-            let wait_at = match (&current, latency) {
+            let wait_at = match (&self.current, self.timing.latency) {
                 (_, Latency::Fixed(_)) => Some(now.utime),
                 (Some(c), Latency::Measured) if new_intent => {
                     Some(c.takeover_utime + micros_f(c.end_s))
@@ -287,20 +354,28 @@ pub fn run(
             }
             // A new intent continues from the segments handed out; a plan the object left is
             // made anew from where the object is.
-            let (planned, fresh) = match current.take() {
-                Some(previous) if new_intent => {
-                    (replan(previous, &wanted, &scenario.partner, next_id), false)
-                }
+            let (planned, fresh) = match self.current.take() {
+                Some(previous) if new_intent => (
+                    replan(previous, wanted, &self.scenario.partner, self.next_id),
+                    false,
+                ),
                 previous => {
-                    let held = previous.as_ref().and_then(|p| p.held_at(&now));
+                    let held = previous.as_ref().and_then(|p| p.held_at(now));
                     if let Some(p) = previous {
-                        library = Some(p.stream.into_library());
+                        self.library = Some(p.stream.into_library());
                     }
-                    let plan = first_plan(scenario, &now, &wanted, held, &mut library, next_id);
+                    let plan = first_plan(
+                        self.scenario,
+                        now,
+                        wanted,
+                        held,
+                        &mut self.library,
+                        self.next_id,
+                    );
                     (plan, true)
                 }
             };
-            next_id += 1;
+            self.next_id += 1;
             // A plan with no first segment hands nothing out; the simulator, told to wait
             // for it, must hear that it failed.
             let planned = planned.and_then(|mut plan| match plan.stream.next() {
@@ -316,13 +391,14 @@ pub fn run(
                     if fresh {
                         // A plan from the measured state takes effect after the planning time,
                         // the first one after the grasp as well.
-                        plan.takeover_utime = now.utime + micros(latency.of(begun.elapsed()));
-                        if counts.plans == 0 {
-                            plan.takeover_utime += micros(grasp);
+                        plan.takeover_utime =
+                            now.utime + micros(self.timing.latency.of(begun.elapsed()));
+                        if self.counts.plans == 0 {
+                            plan.takeover_utime += micros(self.timing.grasp);
                         }
                     }
-                    publish_next(lcm, &mut plan, Some(first), now.utime, &mut counts)?;
-                    counts.plans += 1;
+                    publish_next(lcm, &mut plan, Some(first), now.utime, &mut self.counts)?;
+                    self.counts.plans += 1;
                     let latency = begun.elapsed().as_secs_f64();
                     let message = format!(
                         "plan {} toward {:.1} deg ({cause}): first segment in {latency:.3} s, \
@@ -331,16 +407,20 @@ pub fn run(
                         wanted.goal_pose[2].to_degrees(),
                         plan.takeover_utime as f64 * 1e-6
                     );
-                    let kind = if counts.plans == 1 { "plan" } else { "replan" };
+                    let kind = if self.counts.plans == 1 {
+                        "plan"
+                    } else {
+                        "replan"
+                    };
                     lcm.publish(HIL_EVENT, &event(now.utime, kind, message, latency))?;
-                    current = Some(plan);
-                    failed_at = None;
+                    self.current = Some(plan);
+                    self.failed_at = None;
                 }
                 Err((reason, kept)) => {
-                    counts.failed_plans += 1;
-                    failed_at = Some(now.utime);
+                    self.counts.failed_plans += 1;
+                    self.failed_at = Some(now.utime);
                     if let Some(kept) = kept {
-                        library = Some(*kept);
+                        self.library = Some(*kept);
                     }
                     let message = format!("no plan ({cause}): {reason}");
                     lcm.publish(
@@ -350,15 +430,17 @@ pub fn run(
                 }
             }
         }
-        let Some(plan) = current.as_mut() else {
-            continue;
+        let Some(plan) = self.current.as_mut() else {
+            return Ok(());
         };
         // The receding horizon: the next segment once the plan handed out ends within it.
         let handed_out_until = plan.takeover_utime + micros_f(plan.end_s);
-        if plan.stream.remaining() > 0 && handed_out_until < now.utime + micros(horizon) {
+        if plan.stream.remaining() > 0 && handed_out_until < now.utime + micros(self.timing.horizon)
+        {
             let next = plan.stream.next();
-            publish_next(lcm, plan, next, now.utime, &mut counts)?;
+            publish_next(lcm, plan, next, now.utime, &mut self.counts)?;
         }
+        Ok(())
     }
 }
 
@@ -597,8 +679,8 @@ mod tests {
     #[test]
     fn an_intents_partner_is_bounded_as_the_scenarios() {
         let text = include_str!("../../../../scenarios/box_90deg.toml").replacen(
-            "damping = [50.0, 50.0, 1.0]",
-            "damping = [50.0, 50.0, 1.0]\nmax_force_n = 180.0\nmax_torque_nm = 20.0",
+            "damping = [50.0, 50.0, 60.0]",
+            "damping = [50.0, 50.0, 60.0]\nmax_force_n = 180.0\nmax_torque_nm = 20.0",
             1,
         );
         let scenario = Scenario::from_str(&text, "box_90deg.toml").unwrap();

@@ -11,7 +11,9 @@
 //! the simulator may run without it) is waited for: no tick past that time is published before
 //! the plan's first `DCM_PLAN` segment (or a `plan_failed`) has come, so that with a fixed
 //! planning latency a plan takes effect where it was meant to, however long planning took in
-//! wall time.
+//! wall time. Told to await the planner (`await_planner`, for a fixed or zero planning
+//! latency), it also publishes no tick before the planner's `PLANNER_STATUS` for the tick before
+//! it, so the planner decides on every state before the run goes past it.
 //!
 //! The watchdog: in lockstep, when a tick's command (or wrench) has not come within the
 //! wall-clock time-out, the sim publishes a `fault` on `HIL_EVENT` and goes on without it,
@@ -30,7 +32,8 @@ use std::rc::Rc;
 
 use dcm_msgs::{
     DCM_PLAN, DcmPlan, HIL_EVENT, HIL_STOP, HilEvent, OBJECT_STATE, ObjectState, PARTNER_WRENCH,
-    ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport, TransportError,
+    PLANNER_STATUS, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState, Transport,
+    TransportError,
 };
 use dcm_sim::posture::{default_gains, home_posture};
 use dcm_sim::scene::names;
@@ -87,6 +90,7 @@ pub fn run(
     mut world: World,
     steps_per_tick: usize,
     clock: Clock,
+    await_planner: bool,
     watchdog: Duration,
     idle: Duration,
 ) -> Result<SimCounts, SimNodeError> {
@@ -105,6 +109,9 @@ pub fn run(
     lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push_back(m))?;
     // Until when the simulator may run while the plan being made has not come (µs).
     let mut awaited: BTreeSet<i64> = BTreeSet::new();
+    // The newest tick the planner has decided on, and the newest tick published (µs).
+    let decisions = latest(lcm, PLANNER_STATUS)?;
+    let (mut decided, mut published) = (i64::MIN, i64::MIN);
 
     let mut counts = SimCounts::default();
     let mut controls = vec![0.0; joints.len()];
@@ -143,7 +150,11 @@ pub fn run(
             if plans.borrow_mut().drain(..).any(|p| p.segment == 0) {
                 awaited.clear();
             }
-            if awaited.first().is_none_or(|&at| at >= utime) {
+            if let Some(status) = decisions.borrow_mut().take() {
+                decided = decided.max(status.utime);
+            }
+            let planner_done = !await_planner || decided >= published;
+            if planner_done && awaited.first().is_none_or(|&at| at >= utime) {
                 break;
             }
             if last_heard.elapsed() > idle {
@@ -157,6 +168,7 @@ pub fn run(
         }
         // The object first: a node that answers the robot's state has the same tick's object.
         lcm.publish(OBJECT_STATE, &object_state(&world, utime)?)?;
+        published = utime;
         lcm.publish(
             ROBOT_STATE,
             &robot_state(&world, utime, &joints, &controls)?,
