@@ -144,3 +144,44 @@ pub fn inbox<M: LcmType + 'static>(
         .unwrap();
     inbox
 }
+
+/// The shipped scenario `shipped` with its time limit set to `limit_s` (s), written into `dir`
+/// as `name` (its name then, as no other test's: its processes can be told from any other run's).
+pub fn shipped_in(shipped: &str, dir: &Path, name: &str, limit_s: f64) -> PathBuf {
+    let file = root().join(format!("scenarios/{shipped}.toml"));
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("time_limit_s") && *l != format!("name = \"{shipped}\""))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let limit = format!("time_limit_s = {limit_s:?}");
+    if text.contains("[sim]") {
+        text = text.replace("[sim]", &format!("[sim]\n{limit}"));
+    } else {
+        text += &format!("[sim]\n{limit}\n");
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The processes whose command line has `needle` as one of its arguments.
+pub fn processes_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        if cmdline
+            .split(|&b| b == 0)
+            .any(|arg| arg == needle.as_bytes())
+        {
+            pids.push(pid);
+        }
+    }
+    pids
+}

@@ -4,19 +4,22 @@
 //!
 //! It holds the four processes ([`nodes`], `hil node ...`; the simulated human's model in
 //! [`human`], the plans' messages in [`plan_message`]), the orchestrator that runs them
-//! ([`orchestrator`], `hil SCENARIO`) with what it makes of the run ([`monitor`], [`run_plot`]),
+//! ([`orchestrator`], `hil SCENARIO`) with what it makes of the run ([`monitor`], [`run_plot`])
+//! and its recording ([`recorder`] in LCM's log format, [`lcm_log`]),
 //! the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
 //! (`hil smoke`), the offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the
 //! bilevel and replanning benchmarks (Table II, Figs. 17/18 and 20).
 
 pub mod arrivals;
 pub mod human;
+pub mod lcm_log;
 pub mod monitor;
 pub mod nodes;
 pub mod orchestrator;
 pub mod plan_message;
 pub mod planning;
 pub mod plot;
+pub mod recorder;
 pub mod replan_bench;
 pub mod run_plot;
 pub mod scene;

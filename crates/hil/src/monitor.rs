@@ -107,6 +107,9 @@ pub struct Report {
     pub messages: BTreeMap<String, u64>,
     /// What each process said it did (its counts, rejected messages included).
     pub nodes: BTreeMap<String, serde_json::Value>,
+    /// Messages recorded per channel into the run's log file; only with a log.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub logged: Option<BTreeMap<String, u64>>,
 }
 
 /// Whether the run should go on.
@@ -447,6 +450,7 @@ impl RunMonitor {
             events: self.events.clone(),
             messages,
             nodes,
+            logged: None,
         }
     }
 }

@@ -3,7 +3,9 @@
 //! goal, drops, a fault is heard, a process dies, the time limit passes or the user interrupts;
 //! then `HIL_STOP` to everyone, signals after a grace time, and `report.json`, `trace.csv` and
 //! `run.svg` ([`crate::run_plot`]) in the output folder. Every process's standard output (its counts) and error (its log) go to
-//! `<node>.out` and `<node>.log` there.
+//! `<node>.out` and `<node>.log` there. With a log file ([`RunOptions::log`]) every channel of
+//! the run is recorded ([`crate::recorder`]) from before the first process starts until every
+//! process has exited and what they sent has been heard, however the run ends.
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, VecDeque};
@@ -24,6 +26,7 @@ use dcm_scenario::Scenario;
 use crate::arrivals::ArrivalLog;
 use crate::monitor::{IntentChangeRecord, Report, RunMonitor, Verdict};
 use crate::nodes::planner::Latency;
+use crate::recorder::{RecordError, Recorder};
 
 /// The processes, in the order they start (the simulator last: its first tick starts the clock).
 const NODES: [&str; 4] = ["human", "planner", "ik", "sim"];
@@ -47,6 +50,8 @@ pub struct RunOptions {
     pub exe: PathBuf,
     /// Print progress to standard error.
     pub progress: bool,
+    /// Record every channel of the run into this LCM log file.
+    pub log: Option<PathBuf>,
 }
 
 /// Why a run could not be carried out (a run that ends without reaching the goal is a report,
@@ -69,6 +74,8 @@ pub enum RunError {
     Plot,
     #[error("the simulator's scene")]
     Scene(#[from] crate::scene::SceneError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
 }
 
 /// Wall time the first three processes get to subscribe before the simulator starts.
@@ -77,6 +84,11 @@ const STARTUP: Duration = Duration::from_millis(1500);
 const GRACE: Duration = Duration::from_secs(5);
 /// Wall time without an object state after which the run counts as stalled.
 const STALL: Duration = Duration::from_secs(30);
+/// After the processes have exited, the recorder takes what is still queued until nothing has
+/// come for this long...
+const QUIET: Duration = Duration::from_millis(200);
+/// ...or for at most this long.
+const DRAIN: Duration = Duration::from_secs(3);
 
 /// Runs `scenario` as `options` say until it ends; `interrupted` is set by the caller's signal
 /// handler. Writes `report.json` into `options.out_dir` and returns it.
@@ -97,6 +109,14 @@ pub fn run(
         (None, None) => own_url()?,
     };
     let mut lcm = Transport::open(&url)?;
+    let recorder = match &options.log {
+        Some(path) => Some(Recorder::start(&mut lcm, path)?),
+        None => None,
+    };
+    eprintln!(
+        "{}: LCM on {url} (watch it with: hil spy --lcm-url '{url}')",
+        scenario.name
+    );
     let mut monitor = RunMonitor::new(scenario)?;
     let states = queue(&mut lcm, OBJECT_STATE)?;
     // When the states and commands arrived (wall clock), for a tick's round trip and the
@@ -183,6 +203,9 @@ pub fn run(
         if interrupted.load(Ordering::SeqCst) {
             break "interrupted".to_owned();
         }
+        if let Some(recorder) = recorder.as_ref().filter(|r| r.failed()) {
+            break format!("writing the log {} failed", recorder.path().display());
+        }
         if monitor.sim_time() >= scenario.sim.time_limit_s {
             break format!("the time limit of {} s", scenario.sim.time_limit_s);
         }
@@ -198,6 +221,12 @@ pub fn run(
     for (channel, n) in &counted {
         messages.insert((*channel).into(), *n.borrow());
     }
+    let logged = recorder
+        .map(|recorder| {
+            drain(&mut lcm)?;
+            recorder.finish(&mut lcm)
+        })
+        .transpose();
     let nodes = NODES
         .iter()
         .map(|node| ((*node).to_owned(), node_outcome(&options.out_dir, node)))
@@ -211,6 +240,13 @@ pub fn run(
     );
     let arrivals = arrivals.borrow();
     report.tick_us_median = arrivals.tick_us_median();
+    let logged = match logged {
+        Ok(counts) => {
+            report.logged = counts;
+            None
+        }
+        Err(e) => Some(e),
+    };
     for replan in &mut report.replans {
         replan.latency_to_first_command_s = arrivals.latency_to_first_command_s(replan.utime);
     }
@@ -254,7 +290,24 @@ pub fn run(
     write(&options.out_dir.join("run.svg"), &svg)?;
     let path = options.out_dir.join("report.json");
     write(&path, &(serde_json::to_string_pretty(&report)? + "\n"))?;
-    Ok(report)
+    match logged {
+        Some(e) => Err(e.into()),
+        None => Ok(report),
+    }
+}
+
+/// Dispatches what is still queued once the processes have exited, until [`QUIET`] passes
+/// without a message or [`DRAIN`] in all. Messages that do not decode are dispatched as well.
+fn drain(lcm: &mut Transport) -> Result<(), TransportError> {
+    let deadline = Instant::now() + DRAIN;
+    while Instant::now() < deadline {
+        match lcm.handle_timeout(QUIET) {
+            Ok(true) | Err(TransportError::Decode { .. }) => {}
+            Ok(false) => break,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 fn write(path: &Path, text: &str) -> Result<(), RunError> {

@@ -10,7 +10,7 @@
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
-use std::ffi::{CString, c_char, c_int, c_uint, c_void};
+use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::ptr::NonNull;
 use std::rc::Rc;
@@ -109,7 +109,18 @@ struct Pending {
     panic: Option<Box<dyn std::any::Any + Send>>,
 }
 
-type ErasedHandler = dyn FnMut(&[u8]);
+/// One message as liblcm hands it to a subscription, before any decoding.
+#[derive(Debug, Clone, Copy)]
+pub struct Received<'a> {
+    /// The channel it arrived on (not UTF-8: the invalid bytes replaced).
+    pub channel: &'a str,
+    /// The message's bytes, fingerprint first.
+    pub data: &'a [u8],
+    /// When liblcm received it, microseconds since the Unix epoch (what `lcm-logger` records).
+    pub recv_utime: i64,
+}
+
+type ErasedHandler = dyn FnMut(Received<'_>);
 
 struct Subscription {
     id: SubscriptionId,
@@ -148,7 +159,7 @@ impl std::fmt::Debug for Transport {
 /// Called by liblcm for each message of a subscription, from inside `lcm_handle_timeout`.
 unsafe extern "C" fn dispatch(
     rbuf: *const ffi::RecvBuf,
-    _channel: *const c_char,
+    channel: *const c_char,
     user: *mut c_void,
 ) {
     // SAFETY: `user` is the `Box<ErasedHandler>` address registered in `subscribe`, which lives
@@ -163,7 +174,17 @@ unsafe extern "C" fn dispatch(
         // SAFETY: `data` points to `data_size` received bytes, valid during the call.
         unsafe { std::slice::from_raw_parts(rbuf.data.cast::<u8>(), rbuf.data_size as usize) }
     };
-    handler(bytes);
+    let channel = if channel.is_null() {
+        std::borrow::Cow::Borrowed("")
+    } else {
+        // SAFETY: liblcm passes the NUL-terminated channel name, valid during the call.
+        unsafe { CStr::from_ptr(channel) }.to_string_lossy()
+    };
+    handler(Received {
+        channel: &channel,
+        data: bytes,
+        recv_utime: rbuf.recv_utime,
+    });
 }
 
 impl Transport {
@@ -251,11 +272,9 @@ impl Transport {
         F: FnMut(M) + 'static,
     {
         let name = channel.name().to_owned();
-        let c_channel = channel_cstring(&name)?;
         let pending = Rc::clone(&self.pending);
-        let channel_for_errors = name.clone();
-        let erased: Box<ErasedHandler> = Box::new(move |bytes: &[u8]| {
-            match crate::decode::<M>(bytes) {
+        let erased: Box<ErasedHandler> = Box::new(move |received: Received<'_>| {
+            match crate::decode::<M>(received.data) {
                 Ok(msg) => {
                     // Unwinding through liblcm would abort; the panic is resumed after dispatch.
                     if let Err(payload) = catch_unwind(AssertUnwindSafe(|| handler(msg))) {
@@ -266,12 +285,43 @@ impl Transport {
                     .borrow_mut()
                     .errors
                     .push_back(TransportError::Decode {
-                        channel: channel_for_errors.clone(),
+                        channel: received.channel.to_owned(),
                         source,
                     }),
             }
         });
-        let mut handler_box = Box::new(erased);
+        self.register(name, erased)
+    }
+
+    /// Calls `handler` with every message on a channel that `pattern` matches, undecoded, while
+    /// [`Transport::handle_timeout`] runs: for tools that record, relay or inspect any channel.
+    /// liblcm matches `pattern` as a regular expression against the whole channel name, so
+    /// `".*"` hears every channel. A panic in the handler is resumed by the handle call.
+    pub fn subscribe_raw<F>(
+        &mut self,
+        pattern: &str,
+        mut handler: F,
+    ) -> Result<SubscriptionId, TransportError>
+    where
+        F: FnMut(Received<'_>) + 'static,
+    {
+        let pending = Rc::clone(&self.pending);
+        let erased: Box<ErasedHandler> = Box::new(move |received: Received<'_>| {
+            if let Err(payload) = catch_unwind(AssertUnwindSafe(|| handler(received))) {
+                pending.borrow_mut().panic.get_or_insert(payload);
+            }
+        });
+        self.register(pattern.to_owned(), erased)
+    }
+
+    /// Hands `handler` to liblcm as the subscription to `name` and keeps it alive with it.
+    fn register(
+        &mut self,
+        name: String,
+        handler: Box<ErasedHandler>,
+    ) -> Result<SubscriptionId, TransportError> {
+        let c_channel = channel_cstring(&name)?;
+        let mut handler_box = Box::new(handler);
         let user: *mut Box<ErasedHandler> = &mut *handler_box;
         // SAFETY: the pointers are valid; `user` stays valid until the subscription is removed
         // (the box is stored in `self.subscriptions` and dropped only after unsubscribing).
@@ -318,13 +368,17 @@ impl Transport {
     }
 
     /// Waits up to `timeout` (rounded up to whole milliseconds) for messages and dispatches those
-    /// that arrived. Returns `Ok(true)` if something was dispatched, `Ok(false)` on time-out.
+    /// that arrived. Returns `Ok(true)` if something was dispatched, `Ok(false)` on time-out or
+    /// when a signal (Ctrl-C) cut the wait short, so the caller can look at what it flagged.
     /// An error a handler ran into (an undecodable message) is returned by this call; a panic in
     /// a handler is resumed here.
     pub fn handle_timeout(&mut self, timeout: Duration) -> Result<bool, TransportError> {
         let ms = c_int::try_from(timeout.as_micros().div_ceil(1000)).unwrap_or(c_int::MAX);
         // SAFETY: the instance is valid; handlers only touch their own state and `pending`.
         let rc = unsafe { ffi::lcm_handle_timeout(self.raw.as_ptr(), ms) };
+        // liblcm returns -1 with errno EINTR when a signal interrupts its select().
+        let interrupted =
+            rc < 0 && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted;
         let panic = self.pending.borrow_mut().panic.take();
         if let Some(payload) = panic {
             resume_unwind(payload);
@@ -334,6 +388,7 @@ impl Transport {
             return Err(e);
         }
         match rc {
+            _ if interrupted => Ok(false),
             rc if rc < 0 => Err(TransportError::Handle),
             0 => Ok(false),
             _ => Ok(true),

@@ -91,6 +91,43 @@ fn a_message_of_another_type_is_reported_not_dropped() {
 }
 
 #[test]
+fn a_raw_subscription_hears_every_matching_channel_undecoded() {
+    let mut lcm = Transport::open("memq://").expect("memq opens");
+    // Channel, bytes and receive time of each message.
+    type Heard = Vec<(String, Vec<u8>, i64)>;
+    let heard: Rc<RefCell<Heard>> = Rc::default();
+    let sink = Rc::clone(&heard);
+    lcm.subscribe_raw(".*", move |m: Received<'_>| {
+        sink.borrow_mut()
+            .push((m.channel.to_owned(), m.data.to_vec(), m.recv_utime))
+    })
+    .expect("subscribes");
+    lcm.publish(HIL_STOP, &support::sample_hil_stop())
+        .expect("publishes");
+    lcm.publish_bytes("ANY_CHANNEL", &[1, 2, 3])
+        .expect("publishes");
+    let done = lcm
+        .handle_until(Duration::from_secs(2), || heard.borrow().len() == 2)
+        .expect("no decode error on raw bytes");
+    assert!(done, "both messages arrive");
+    let heard = heard.borrow();
+    assert_eq!(heard[0].0, "HIL_STOP");
+    assert_eq!(heard[0].1, encode(&support::sample_hil_stop()).unwrap());
+    assert_eq!(
+        (heard[1].0.as_str(), heard[1].1.as_slice()),
+        ("ANY_CHANNEL", &[1u8, 2, 3][..])
+    );
+    // Received now, by the wall clock.
+    let now_us = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_micros() as i64;
+    for (_, _, t) in heard.iter() {
+        assert!((now_us - t).abs() < 10_000_000, "{t} vs {now_us}");
+    }
+}
+
+#[test]
 fn a_panicking_handler_panics_in_the_caller() {
     let mut lcm = Transport::open("memq://").expect("memq opens");
     lcm.subscribe(HIL_STOP, |_: HilStop| panic!("handler says no"))

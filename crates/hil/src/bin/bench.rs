@@ -180,6 +180,7 @@ fn hil(
             mjcf: "mjcf".into(),
             exe: exe.clone(),
             progress: false,
+            log: None,
         };
         let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         Ok(dcm_hil::orchestrator::run(

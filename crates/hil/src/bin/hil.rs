@@ -1,6 +1,7 @@
-//! `hil SCENARIO.toml [--out DIR] [--lcm-url URL] [--latency measured|zero|fixed:MS]`: the
-//! hardware-in-the-loop run (see `dcm_hil::orchestrator`); writes `report.json` into `--out`
-//! (default `target/hil/<scenario name>/`) and exits 0 only when the object reached the goal
+//! `hil SCENARIO.toml [--out DIR] [--lcm-url URL] [--latency measured|zero|fixed:MS] [--log
+//! FILE]`: the hardware-in-the-loop run (see `dcm_hil::orchestrator`); writes `report.json` into
+//! `--out` (default `target/hil/<scenario name>/`), with `--log` every channel of the run into
+//! FILE in LCM's log format, and exits 0 only when the object reached the goal
 //! without a drop, 2 when the run ended otherwise (dropped, time limit, fault, interrupted), 1 on
 //! an error (a bad scenario: before any process starts).
 //!
@@ -54,6 +55,10 @@ struct Args {
     /// The folder of the robot's MuJoCo files (world.xml and what it includes).
     #[arg(long, default_value = "mjcf")]
     mjcf: PathBuf,
+    /// Record every channel of the run into this file, in LCM's log format (what lcm-logger
+    /// writes and lcm-logplayer and `hil replay` play).
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -289,7 +294,11 @@ fn run(path: &Path, args: &Args) -> anyhow::Result<bool> {
         mjcf: args.mjcf.clone(),
         exe: std::env::current_exe().context("finding the hil executable")?,
         progress: std::io::stderr().is_terminal(),
+        log: args.log.clone(),
     };
+    if let Some(log) = &options.log {
+        refuse_directory(log)?;
+    }
     let report = dcm_hil::orchestrator::run(&scenario, &options, interrupted)
         .with_context(|| format!("running {}", path.display()))?;
     println!(
@@ -310,6 +319,14 @@ fn run(path: &Path, args: &Args) -> anyhow::Result<bool> {
         report.faults.len(),
         options.out_dir.join("report.json").display()
     );
+    if let (Some(path), Some(logged)) = (&options.log, &report.logged) {
+        println!(
+            "log {}: {} messages on {} channels",
+            path.display(),
+            logged.values().sum::<u64>(),
+            logged.len()
+        );
+    }
     Ok(report.reached && !report.dropped)
 }
 
