@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use std::cell::RefCell;
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::rc::Rc;
 
 use dcm_msgs::{Channel, HIL_STOP, HilStop, LcmType, ObjectState, Transport};
@@ -184,4 +184,122 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
         }
     }
     pids
+}
+
+/// Writes a made-up log of `seconds` of a run's traffic to `path` with the project's writer:
+/// every 10 ms (100 Hz) an object state, a robot state, a command, a wrench and a planner status;
+/// an intent each second; two plan segments and an event at the start; a stop at the end; and 10
+/// messages on `OTHER` whose bytes are no message of the project. Returns the messages per
+/// channel.
+pub fn made_up_log(path: &Path, seconds: f64) -> BTreeMap<String, u64> {
+    use dcm_hil::lcm_log::LogWriter;
+    use dcm_msgs::*;
+    let mut log = LogWriter::create(path).unwrap();
+    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+    let t0 = 1_700_000_000_000_000_i64;
+    let mut put = |t_us: i64, channel: &str, data: Vec<u8>| {
+        log.write(t0 + t_us, channel, &data).unwrap();
+        *counts.entry(channel.to_owned()).or_default() += 1;
+    };
+    let knot = |t: f64| DcmPlanKnot {
+        t,
+        pose: [0.0, 1.13, 0.5 * t],
+        ..DcmPlanKnot::default()
+    };
+    for segment in 0..2 {
+        let plan = DcmPlan {
+            plan_id: 0,
+            segment,
+            last: i8::from(segment == 1),
+            kind: "Cnt&Cnt".into(),
+            hand: "-".into(),
+            converged: 1,
+            num_knots: 3,
+            knots: vec![knot(0.0), knot(0.5), knot(1.0)],
+            ..DcmPlan::default()
+        };
+        put(0, DCM_PLAN.name(), encode(&plan).unwrap());
+    }
+    let event = HilEvent {
+        source: "planner".into(),
+        kind: "plan".into(),
+        message: "made up".into(),
+        value: 0.5,
+        ..HilEvent::default()
+    };
+    put(0, HIL_EVENT.name(), encode(&event).unwrap());
+    let ticks = (seconds * 100.0).round() as i64;
+    let mut others = 0;
+    for k in 0..ticks {
+        let (t_us, t_s) = (k * 10_000, k as f64 * 0.01);
+        let mut state = object_state(t_s, [0.0, 1.13, 0.1 * t_s], [0.0, 0.0, 0.1]);
+        state.contact_count = [3, 2];
+        put(t_us, OBJECT_STATE.name(), encode(&state).unwrap());
+        let robot = RobotState {
+            utime: t_us,
+            num_joints: 2,
+            num_names: 2,
+            joint_names: vec!["lift".into(), "base_x".into()],
+            position: vec![0.1, 0.2],
+            velocity: vec![0.0; 2],
+            torque: vec![0.0; 2],
+            ..RobotState::default()
+        };
+        put(t_us, ROBOT_STATE.name(), encode(&robot).unwrap());
+        let command = RobotCommand {
+            utime: t_us,
+            plan_id: 0,
+            num_joints: 2,
+            position: vec![0.1, 0.2],
+            velocity: vec![0.0; 2],
+            torque_ff: vec![0.0; 2],
+        };
+        put(t_us, ROBOT_COMMAND.name(), encode(&command).unwrap());
+        let wrench = PartnerWrench {
+            utime: t_us,
+            force_x: 1.0,
+            force_z: 49.0,
+            torque: 0.5,
+        };
+        put(t_us, PARTNER_WRENCH.name(), encode(&wrench).unwrap());
+        let status = PlannerStatus {
+            utime: t_us,
+            plan_id: 0,
+        };
+        put(t_us, PLANNER_STATUS.name(), encode(&status).unwrap());
+        if k % 100 == 0 {
+            let intent = PartnerIntent {
+                utime: 0,
+                goal_pose: [0.0, 1.13, std::f64::consts::FRAC_PI_2],
+                load_share: 0.5,
+                ..PartnerIntent::default()
+            };
+            put(t_us, PARTNER_INTENT.name(), encode(&intent).unwrap());
+        }
+        if k % (ticks / 10).max(1) == 0 && others < 10 {
+            others += 1;
+            put(t_us, "OTHER", vec![1, 2, 3, 4, 5]);
+        }
+    }
+    let stop = HilStop {
+        utime: ticks * 10_000,
+        reason: "made up".into(),
+    };
+    put(ticks * 10_000, HIL_STOP.name(), encode(&stop).unwrap());
+    log.finish().unwrap();
+    counts
+}
+
+/// Counts the messages per channel that `lcm` dispatches (liblcm's own `LCM_SELF_TEST` left
+/// out).
+pub fn channel_counter(lcm: &mut Transport) -> Rc<RefCell<BTreeMap<String, u64>>> {
+    let counts: Rc<RefCell<BTreeMap<String, u64>>> = Rc::default();
+    let sink = Rc::clone(&counts);
+    lcm.subscribe_raw(".*", move |m: dcm_msgs::Received<'_>| {
+        if m.channel != "LCM_SELF_TEST" {
+            *sink.borrow_mut().entry(m.channel.to_owned()).or_default() += 1;
+        }
+    })
+    .unwrap();
+    counts
 }

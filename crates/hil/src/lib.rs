@@ -5,7 +5,7 @@
 //! It holds the four processes ([`nodes`], `hil node ...`; the simulated human's model in
 //! [`human`], the plans' messages in [`plan_message`]), the orchestrator that runs them
 //! ([`orchestrator`], `hil SCENARIO`) with what it makes of the run ([`monitor`], [`run_plot`])
-//! and its recording ([`recorder`] in LCM's log format, [`lcm_log`]),
+//! and its recording ([`recorder`] in LCM's log format, [`lcm_log`], played back by [`replay`]),
 //! the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
 //! (`hil smoke`), the offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the
 //! bilevel and replanning benchmarks (Table II, Figs. 17/18 and 20).
@@ -21,6 +21,7 @@ pub mod planning;
 pub mod plot;
 pub mod recorder;
 pub mod replan_bench;
+pub mod replay;
 pub mod run_plot;
 pub mod scene;
 pub mod smoke;

@@ -12,6 +12,10 @@
 //! planner and print regrasps, segments, explored nodes and timings (see `dcm_hil::planning`);
 //! exits non-zero when a segment fell back or failed the verifier, or the plan misses the goal.
 //!
+//! `hil replay FILE [--speed S] [--channels REGEX] [--lcm-url URL]`: play an LCM log back onto
+//! LCM at its recorded timing scaled by the speed (see `dcm_hil::replay`), then print the
+//! messages played per channel; exits 1 when the log is corrupt (after playing what came before).
+//!
 //! `hil node human|ik|planner|sim SCENARIO.toml --lcm-url URL`: run the simulated human, the IK,
 //! the planner or the simulator as a process (see `dcm_hil::nodes`).
 
@@ -66,6 +70,21 @@ enum Command {
     /// Run one process of the hardware-in-the-loop system (what the run launches).
     #[command(subcommand)]
     Node(Node),
+    /// Play an LCM log (`hil SCENARIO --log`, lcm-logger) back onto LCM at its recorded timing;
+    /// prints the messages played per channel.
+    Replay {
+        /// The log file.
+        file: PathBuf,
+        /// Playback speed over the recorded timing (inf: as fast as possible).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Play only the channels this regular expression matches (whole names).
+        #[arg(long, value_name = "REGEX")]
+        channels: Option<String>,
+        /// The LCM provider to play onto [default: LCM_DEFAULT_URL, else liblcm's default].
+        #[arg(long)]
+        lcm_url: Option<String>,
+    },
     /// The foundation's smoke run: the scenario's object dropped onto the floor of its scene.
     Smoke {
         /// The scenario file (TOML, schema v1).
@@ -176,6 +195,15 @@ fn main() -> ExitCode {
             _,
         ) => plan(scenario, json.as_deref(), plot.as_deref()),
         (Some(Command::Node(node)), _) => run_node(node),
+        (
+            Some(Command::Replay {
+                file,
+                speed,
+                channels,
+                lcm_url,
+            }),
+            _,
+        ) => replay(file, *speed, channels.as_deref(), lcm_url.as_deref()),
         (Some(Command::Smoke { scenario }), _) => smoke(scenario),
         (None, Some(scenario)) => run(scenario, &args),
         (None, None) => Err(anyhow::anyhow!("no scenario file given")),
@@ -278,10 +306,7 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
 fn run(path: &Path, args: &Args) -> anyhow::Result<bool> {
     use std::io::IsTerminal;
     let scenario = dcm_scenario::Scenario::from_file(path)?;
-    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let flag = std::sync::Arc::clone(&interrupted);
-    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
-        .context("installing the Ctrl-C handler")?;
+    let interrupted = interrupt_flag()?;
     let options = dcm_hil::orchestrator::RunOptions {
         scenario_path: path.to_owned(),
         out_dir: args
@@ -328,6 +353,74 @@ fn run(path: &Path, args: &Args) -> anyhow::Result<bool> {
         );
     }
     Ok(report.reached && !report.dropped)
+}
+
+/// Opens `url`, or the provider of `LCM_DEFAULT_URL` (liblcm's default when unset).
+fn open_lcm(url: Option<&str>) -> anyhow::Result<dcm_msgs::Transport> {
+    Ok(match url {
+        Some(url) => dcm_msgs::Transport::open(url)?,
+        None => dcm_msgs::Transport::open_default()?,
+    })
+}
+
+/// A flag set by Ctrl-C (SIGINT) and SIGTERM.
+fn interrupt_flag() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = std::sync::Arc::clone(&interrupted);
+    ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+    Ok(interrupted)
+}
+
+/// Plays the log `file` onto LCM and prints what it played per channel; an error when the log
+/// is corrupt or cannot be read (after playing what came before), not when it is only cut.
+fn replay(
+    file: &Path,
+    speed: f64,
+    channels: Option<&str>,
+    url: Option<&str>,
+) -> anyhow::Result<bool> {
+    use dcm_hil::lcm_log::{LogError, LogReader};
+    let options = dcm_hil::replay::ReplayOptions::new(speed, channels)?;
+    let log = LogReader::open(file).with_context(|| format!("opening {}", file.display()))?;
+    let lcm = open_lcm(url)?;
+    let interrupted = interrupt_flag()?;
+    let summary = dcm_hil::replay::replay(log, &lcm, &options, &interrupted)?;
+    println!(
+        "{} {}: {} messages on {} channels onto {} in {:.2} s ({:.2} s recorded, speed {speed}); \
+         {} left out by the channel filter",
+        if summary.interrupted {
+            "interrupted replaying"
+        } else {
+            "replayed"
+        },
+        file.display(),
+        summary.total(),
+        summary.played.len(),
+        lcm.url(),
+        summary.wall_s,
+        summary.span_s,
+        summary.skipped,
+    );
+    let width = summary.played.keys().map(String::len).max().unwrap_or(0);
+    for (channel, n) in &summary.played {
+        println!("  {channel:<width$}  {n}");
+    }
+    if summary.skipped_bytes > 0 {
+        eprintln!(
+            "warning: {} bytes of {} were no event and were skipped",
+            summary.skipped_bytes,
+            file.display()
+        );
+    }
+    match summary.ended_early {
+        None => Ok(true),
+        Some(cut @ LogError::Truncated { .. }) => {
+            eprintln!("warning: {}: {cut}", file.display());
+            Ok(true)
+        }
+        Some(e) => Err(anyhow::Error::new(e).context(format!("reading {}", file.display()))),
+    }
 }
 
 /// Runs the smoke scene; `Ok(false)` when it ran but its physics check failed.
