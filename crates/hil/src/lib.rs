@@ -6,6 +6,7 @@
 //! [`human`], the plans' messages in [`plan_message`]), the orchestrator that runs them
 //! ([`orchestrator`], `hil SCENARIO`) with what it makes of the run ([`monitor`], [`run_plot`])
 //! and its recording ([`recorder`] in LCM's log format, [`lcm_log`], played back by [`replay`]),
+//! a terminal monitor of any LCM network (`hil spy`: [`spy`], [`watch`]),
 //! the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
 //! (`hil smoke`), the offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the
 //! bilevel and replanning benchmarks (Table II, Figs. 17/18 and 20).
@@ -25,7 +26,9 @@ pub mod replay;
 pub mod run_plot;
 pub mod scene;
 pub mod smoke;
+pub mod spy;
 pub mod table2;
+pub mod watch;
 
 /// Every process of the system allocates through mimalloc, C and C++ libraries included
 /// (its `override` feature replaces `malloc`): IPOPT allocates and frees its vectors every

@@ -16,6 +16,11 @@
 //! LCM at its recorded timing scaled by the speed (see `dcm_hil::replay`), then print the
 //! messages played per channel; exits 1 when the log is corrupt (after playing what came before).
 //!
+//! `hil spy [--lcm-url URL] [--once] [--seconds S]`: watch an LCM network (see `dcm_hil::spy`,
+//! `dcm_hil::watch`): per channel its type, count, rate, jitter and the last message's key
+//! fields, on a screen of its own on a terminal, as plain lines every second otherwise, or once
+//! after S seconds with `--once`.
+//!
 //! `hil node human|ik|planner|sim SCENARIO.toml --lcm-url URL`: run the simulated human, the IK,
 //! the planner or the simulator as a process (see `dcm_hil::nodes`).
 
@@ -84,6 +89,20 @@ enum Command {
         /// The LCM provider to play onto [default: LCM_DEFAULT_URL, else liblcm's default].
         #[arg(long)]
         lcm_url: Option<String>,
+    },
+    /// Watch an LCM network in the terminal: per channel the type, count, rate, jitter and the
+    /// last message's key fields (q, Esc or Ctrl-C quits).
+    Spy {
+        /// The LCM provider to watch, e.g. the URL a run prints [default: LCM_DEFAULT_URL, else
+        /// liblcm's default].
+        #[arg(long)]
+        lcm_url: Option<String>,
+        /// Listen for --seconds, print one table and exit (for scripts).
+        #[arg(long)]
+        once: bool,
+        /// How long to listen [default: 2 with --once, else until quit].
+        #[arg(long)]
+        seconds: Option<f64>,
     },
     /// The foundation's smoke run: the scenario's object dropped onto the floor of its scene.
     Smoke {
@@ -204,6 +223,14 @@ fn main() -> ExitCode {
             }),
             _,
         ) => replay(file, *speed, channels.as_deref(), lcm_url.as_deref()),
+        (
+            Some(Command::Spy {
+                lcm_url,
+                once,
+                seconds,
+            }),
+            _,
+        ) => spy(lcm_url.as_deref(), *once, *seconds),
         (Some(Command::Smoke { scenario }), _) => smoke(scenario),
         (None, Some(scenario)) => run(scenario, &args),
         (None, None) => Err(anyhow::anyhow!("no scenario file given")),
@@ -421,6 +448,41 @@ fn replay(
         }
         Some(e) => Err(anyhow::Error::new(e).context(format!("reading {}", file.display()))),
     }
+}
+
+/// Watches the LCM network at `url` (see `dcm_hil::watch`): one table after `seconds` (2 by
+/// default) with `once`; else a screen on a terminal, plain lines every second otherwise.
+fn spy(url: Option<&str>, once: bool, seconds_flag: Option<f64>) -> anyhow::Result<bool> {
+    use dcm_hil::watch::Mode;
+    use std::io::IsTerminal;
+    let limit = match (seconds_flag, once) {
+        (Some(s), _) => Some(seconds("--seconds", s)?),
+        (None, true) => Some(std::time::Duration::from_secs(2)),
+        (None, false) => None,
+    };
+    let mode = if once {
+        Mode::Once
+    } else if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
+        Mode::Screen
+    } else {
+        Mode::Lines
+    };
+    let mut lcm = open_lcm(url)?;
+    let interrupted = interrupt_flag()?;
+    // Once, the rates cover the whole time listened.
+    let window = match (mode, limit) {
+        (Mode::Once, Some(limit)) => limit.max(std::time::Duration::from_secs(1)),
+        _ => std::time::Duration::from_secs(2),
+    };
+    let spy = dcm_hil::spy::Spy::subscribe(&mut lcm, window)?;
+    if mode != Mode::Screen {
+        match limit {
+            Some(limit) => eprintln!("listening on {} for {limit:?}", lcm.url()),
+            None => eprintln!("listening on {} until Ctrl-C", lcm.url()),
+        }
+    }
+    dcm_hil::watch::watch(&mut lcm, &spy, mode, limit, &interrupted)?;
+    Ok(true)
 }
 
 /// Runs the smoke scene; `Ok(false)` when it ran but its physics check failed.
