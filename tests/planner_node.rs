@@ -282,7 +282,8 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
     let mut off = planned_pose(&plans.borrow(), t + 0.25);
     off[2] += 0.3;
     t += 0.25;
-    lcm.publish(OBJECT_STATE, &support::object_state(t, off, [0.0; 3]))
+    let moving = [0.02, -0.01, 0.1];
+    lcm.publish(OBJECT_STATE, &support::object_state(t, off, moving))
         .unwrap();
     lcm.handle_until(Duration::from_secs(10), || {
         plans.borrow().iter().any(|s| s.plan_id == 1)
@@ -306,6 +307,11 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
     );
     for (planned, measured) in first.knots[0].pose.iter().zip(off) {
         assert!((planned - measured).abs() < 1e-9);
+    }
+    // It leaves moving as the object moves.
+    assert_eq!(first.from_velocity, moving);
+    for (planned, measured) in first.knots[0].velocity.iter().zip(moving) {
+        assert!((planned - measured).abs() < 1e-9, "{:?}", first.knots[0]);
     }
     support::stop(&lcm, (t * 1e6) as i64);
     let counts = node.counts_within(Duration::from_secs(5));

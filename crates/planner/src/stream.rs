@@ -614,6 +614,27 @@ impl SegmentStream {
         );
     }
 
+    /// Starts the object at `velocity` (`x`, `z` in m/s, `phi` in rad/s) instead of at rest, so
+    /// that a plan made while the object moves leaves from its measured state. Only before the
+    /// first segment is solved.
+    pub fn set_start_velocity(&mut self, velocity: Pose<f64>) -> Result<(), PlannerError> {
+        if self.next > 0 || self.buffered.is_some() {
+            return Err(PlannerError::InvalidInput {
+                what: "start velocity",
+                reason: "the stream has solved segments already".into(),
+            });
+        }
+        if let Some(bad) = velocity.to_array().iter().find(|v| !v.is_finite()) {
+            return Err(PlannerError::InvalidInput {
+                what: "start velocity",
+                reason: format!("{bad} is not finite"),
+            });
+        }
+        self.state.velocity = velocity;
+        self.yielded.velocity = velocity;
+        Ok(())
+    }
+
     /// Moves the object's goal position (the outer level plans orientation and contacts only;
     /// the inner level carries the translation, each segment toward a point on the line to this
     /// goal). It holds for the rest of the stream, across replans.

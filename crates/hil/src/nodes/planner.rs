@@ -7,11 +7,11 @@
 //! the state the robot will be in when the new plan takes over) and publishes the new plan under
 //! the next plan id. When the measured object is farther from the plan handed out than the
 //! deviation bounds ([`Timing::deviation`]), or a plan has ended with the object outside the
-//! scenario's `[success]` tolerances of its goal, it plans anew from the measured pose, with
-//! the hands' start contacts where the plan has them ([`held_start_contacts`]). Each plan and replan,
-//! with its cause and timings, goes on `HIL_EVENT`; so does a plan that failed, after which the
-//! node tries again from the measured state every second of simulated time (or at once on a
-//! new intent).
+//! scenario's `[success]` tolerances of its goal, it plans anew from the measured pose and
+//! velocity, with the hands' start contacts where the plan has them ([`held_start_contacts`]).
+//! Each plan and replan, with its cause and timings, goes on `HIL_EVENT`; so does a plan that
+//! failed, after which the node tries again from the measured state every second of simulated
+//! time (or at once on a new intent).
 //!
 //! Times: a plan made from the measured state takes over at the time of that state plus the
 //! planning latency ([`Latency`]: by default the wall time planning took until its first segment
@@ -475,7 +475,12 @@ fn first_plan(
         built,
     )
     .map_err(|e| (e.to_string(), None))?;
-    if let Err(e) = stream.set_goal_position([wanted.goal_pose[0], wanted.goal_pose[1]]) {
+    // The plan leaves from the measured state, moving as the object moves.
+    let moving = Pose::new(now.x_dot, now.z_dot, now.phi_dot);
+    let started = stream
+        .set_goal_position([wanted.goal_pose[0], wanted.goal_pose[1]])
+        .and_then(|()| stream.set_start_velocity(moving));
+    if let Err(e) = started {
         return Err((e.to_string(), Some(Box::new(stream.into_library()))));
     }
     Ok(Current {
