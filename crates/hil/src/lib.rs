@@ -9,7 +9,8 @@
 //! a terminal monitor of any LCM network (`hil spy`: [`spy`], [`watch`]),
 //! the simulator's robot scene of a scenario ([`scene`]), the foundation's smoke run
 //! (`hil smoke`), the offline planning of a scenario with its Fig. 16 plot (`hil plan`), and the
-//! bilevel and replanning benchmarks (Table II, Figs. 17/18 and 20).
+//! bilevel and replanning benchmarks (Table II, Figs. 17/18 and 20) and the sweep of runs over
+//! drawn objects and humans ([`sweep`]).
 
 pub mod arrivals;
 pub mod human;
@@ -27,6 +28,7 @@ pub mod run_plot;
 pub mod scene;
 pub mod smoke;
 pub mod spy;
+pub mod sweep;
 pub mod table2;
 pub mod watch;
 

@@ -75,6 +75,10 @@ pub struct Report {
     pub dropped: bool,
     /// Why the run ended.
     pub ended: String,
+    /// The kind of ending in one word (`crate::orchestrator::Ending::cause`): `reached`,
+    /// `dropped`, `fault`, `process_exited`, `interrupted`, `log_failed`, `time_limit` or
+    /// `stalled`.
+    pub end_cause: &'static str,
     /// `[x m, z m, phi deg]`.
     pub final_pose: [f64; 3],
     pub goal_pose: [f64; 3],
@@ -414,10 +418,11 @@ impl RunMonitor {
         events
     }
 
-    /// The report of the run so far, ended for `ended`.
+    /// The report of the run so far, ended for `ended` (of the kind `end_cause`).
     pub fn report(
         &self,
         ended: &str,
+        end_cause: &'static str,
         wall_time_s: f64,
         latency: &str,
         messages: BTreeMap<String, u64>,
@@ -431,6 +436,7 @@ impl RunMonitor {
             reached: self.verdict == Verdict::Reached,
             dropped: self.verdict == Verdict::Dropped,
             ended: ended.to_owned(),
+            end_cause,
             final_pose: last.map_or([f64::NAN; 3], |s| [s.x, s.z, s.phi.to_degrees()]),
             goal_pose: [self.goal.x, self.goal.z, self.goal.phi.to_degrees()],
             sim_time_s,
@@ -519,7 +525,14 @@ mod tests {
             let v = m.object_state(&state(t, goal, [0.0; 3]));
             assert_eq!(v == Verdict::Reached, k == 100, "at {t} s: {v:?}");
         }
-        let r = m.report("done", 1.0, "zero", BTreeMap::new(), BTreeMap::new());
+        let r = m.report(
+            "done",
+            "reached",
+            1.0,
+            "zero",
+            BTreeMap::new(),
+            BTreeMap::new(),
+        );
         assert!(r.reached && !r.dropped);
     }
 
@@ -536,7 +549,14 @@ mod tests {
             m.object_state(&state(1.5, [0.0, 0.92, 0.0], [0.0; 3])),
             Verdict::Dropped
         );
-        let r = m.report("dropped", 1.0, "zero", BTreeMap::new(), BTreeMap::new());
+        let r = m.report(
+            "dropped",
+            "dropped",
+            1.0,
+            "zero",
+            BTreeMap::new(),
+            BTreeMap::new(),
+        );
         assert!(r.dropped && !r.reached);
         assert!((r.max_tracking_error_m - 0.21).abs() < 1e-9, "{r:?}");
     }

@@ -78,6 +78,62 @@ pub enum RunError {
     Record(#[from] RecordError),
 }
 
+/// Why a run ended: [`Ending::cause`] is the report's `end_cause`, its text the report's
+/// `ended`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// The object rested within the tolerances of the partner's final goal.
+    Reached,
+    /// The object fell more than the drop height below its planned height.
+    Dropped,
+    /// A node published a `fault` event.
+    Fault,
+    /// A process exited: its name and exit status.
+    ProcessExited(&'static str, String),
+    /// The user interrupted the run.
+    Interrupted,
+    /// Writing the run's log file failed.
+    LogFailed(PathBuf),
+    /// The simulated time reached the scenario's `sim.time_limit_s` (s).
+    TimeLimit(f64),
+    /// No object state arrived for this long (wall time).
+    Stalled(Duration),
+}
+
+impl Ending {
+    /// One word for the kind of ending: `reached`, `dropped`, `fault`, `process_exited`,
+    /// `interrupted`, `log_failed`, `time_limit` or `stalled`.
+    pub fn cause(&self) -> &'static str {
+        match self {
+            Ending::Reached => "reached",
+            Ending::Dropped => "dropped",
+            Ending::Fault => "fault",
+            Ending::ProcessExited(..) => "process_exited",
+            Ending::Interrupted => "interrupted",
+            Ending::LogFailed(_) => "log_failed",
+            Ending::TimeLimit(_) => "time_limit",
+            Ending::Stalled(_) => "stalled",
+        }
+    }
+}
+
+impl std::fmt::Display for Ending {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Ending::Reached => write!(f, "reached the goal"),
+            Ending::Dropped => write!(f, "dropped the object"),
+            Ending::Fault => write!(f, "a fault"),
+            Ending::ProcessExited(node, status) => {
+                write!(f, "the {node} process exited ({status})")
+            }
+            Ending::Interrupted => write!(f, "interrupted"),
+            Ending::LogFailed(path) => write!(f, "writing the log {} failed", path.display()),
+            Ending::TimeLimit(s) => write!(f, "the time limit of {s} s"),
+            Ending::Stalled(d) => write!(f, "no object state for {d:?}"),
+        }
+    }
+}
+
 /// Wall time the first three processes get to subscribe before the simulator starts.
 const STARTUP: Duration = Duration::from_millis(1500);
 /// Wall time the processes get to stop after `HIL_STOP` before they are killed.
@@ -190,29 +246,31 @@ pub fn run(
             );
         }
         match verdict {
-            Verdict::Reached => break "reached the goal".to_owned(),
-            Verdict::Dropped => break "dropped the object".to_owned(),
+            Verdict::Reached => break Ending::Reached,
+            Verdict::Dropped => break Ending::Dropped,
             Verdict::Running => {}
         }
         if monitor.faulted() {
-            break "a fault".to_owned();
+            break Ending::Fault;
         }
         if let Some(gone) = exited(&mut children) {
             break gone;
         }
         if interrupted.load(Ordering::SeqCst) {
-            break "interrupted".to_owned();
+            break Ending::Interrupted;
         }
         if let Some(recorder) = recorder.as_ref().filter(|r| r.failed()) {
-            break format!("writing the log {} failed", recorder.path().display());
+            break Ending::LogFailed(recorder.path().to_owned());
         }
         if monitor.sim_time() >= scenario.sim.time_limit_s {
-            break format!("the time limit of {} s", scenario.sim.time_limit_s);
+            break Ending::TimeLimit(scenario.sim.time_limit_s);
         }
         if heard.elapsed() > STALL {
-            break format!("no object state for {STALL:?}");
+            break Ending::Stalled(STALL);
         }
     };
+    let end_cause = ended.cause();
+    let ended = ended.to_string();
     if options.progress {
         eprintln!();
     }
@@ -233,6 +291,7 @@ pub fn run(
         .collect();
     let mut report = monitor.report(
         &ended,
+        end_cause,
         wall_time_s,
         &options.latency.to_string(),
         messages,
@@ -394,13 +453,13 @@ fn spawn(node: &'static str, url: &str, options: &RunOptions) -> Result<Child, R
 }
 
 /// The first process that has exited, as the reason the run ends.
-fn exited(children: &mut [(&'static str, Child)]) -> Option<String> {
+fn exited(children: &mut [(&'static str, Child)]) -> Option<Ending> {
     children.iter_mut().find_map(|(node, child)| {
         child
             .try_wait()
             .ok()
             .flatten()
-            .map(|status| format!("the {node} process exited ({status})"))
+            .map(|status| Ending::ProcessExited(node, status.to_string()))
     })
 }
 

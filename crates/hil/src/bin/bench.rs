@@ -5,7 +5,9 @@
 //! `bench replan [--json]` the replanning times after a goal change (see
 //! `dcm_hil::replan_bench`), `bench sim [--json]` one MuJoCo step of the robot scene in contact
 //! (see `dcm_sim::bench`), `bench hil [--json]` the real-time factor and tick round trip of the
-//! run through all processes (see `dcm_hil::orchestrator`). Run with `--release`.
+//! run through all processes (see `dcm_hil::orchestrator`), and with `--sweep N [--seed S]` the
+//! success rate of N runs per scenario over drawn objects and humans (see `dcm_hil::sweep`).
+//! Run with `--release`.
 
 use clap::{Parser, Subcommand, ValueEnum};
 use dcm_holm::benchmark::{Row, authors, benchmark_primitive, measure};
@@ -76,7 +78,8 @@ enum Command {
     /// The hardware-in-the-loop run of box_90deg through all processes in lockstep (the `hil`
     /// binary beside this one): real-time factor and one tick's round trip; then a run of
     /// box_goal_change for the latency from the partner's change of intent to the first command
-    /// that follows the new plan.
+    /// that follows the new plan. With `--sweep N` instead: N runs of each sweep scenario, each
+    /// with the object's mass and friction and the human's gains drawn within +-20%.
     Hil {
         /// Print the JSON object (the table form prints the same keys, one a line).
         #[arg(long)]
@@ -87,6 +90,18 @@ enum Command {
         /// The scenario run for the replanning latency (its first change of intent).
         #[arg(long, default_value = "scenarios/box_goal_change.toml")]
         latency_scenario: std::path::PathBuf,
+        /// Instead of the two runs: this many runs of each sweep scenario (lockstep, latency
+        /// fixed:50), each with the object's mass and friction and the simulated human's
+        /// stiffness and damping drawn uniformly within +-20% of the scenario's; the success
+        /// rate and the causes of the failures per scenario. Output under target/hil/sweep/.
+        #[arg(long, value_name = "N")]
+        sweep: Option<u32>,
+        /// The seed of the sweep's draws.
+        #[arg(long, default_value_t = dcm_hil::sweep::SEED)]
+        seed: u64,
+        /// The scenarios of the sweep (repeat the flag for several).
+        #[arg(long, default_values_t = dcm_hil::sweep::SCENARIOS.map(String::from))]
+        sweep_scenario: Vec<String>,
     },
     /// Replanning after a goal change: box 150 -> -55 deg, cylinder 90 -> 180 deg.
     Replan {
@@ -132,8 +147,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Command::Replan { json } => replan(json),
         Command::Hil {
             json,
+            sweep: Some(runs),
+            seed,
+            sweep_scenario,
+            ..
+        } => sweep(json, runs, seed, &sweep_scenario),
+        Command::Hil {
+            json,
             scenario,
             latency_scenario,
+            sweep: None,
+            ..
         } => hil(json, &scenario, &latency_scenario),
     }
 }
@@ -156,11 +180,8 @@ struct HilBench {
     replan_latency_to_first_command_s: Option<f64>,
 }
 
-fn hil(
-    json: bool,
-    path: &std::path::Path,
-    latency_path: &std::path::Path,
-) -> Result<(), Box<dyn std::error::Error>> {
+/// The `hil` binary beside this one, which the orchestrator starts the processes from.
+fn hil_exe() -> Result<std::path::PathBuf, Box<dyn std::error::Error>> {
     let exe = std::env::current_exe()?.with_file_name("hil");
     if !exe.exists() {
         return Err(format!(
@@ -169,6 +190,148 @@ fn hil(
         )
         .into());
     }
+    Ok(exe)
+}
+
+/// What `bench hil --sweep` reports.
+#[derive(serde::Serialize)]
+struct SweepBench {
+    /// Runs per scenario, the seed of the draws, their relative spread and the runs' latency.
+    sweep: u32,
+    seed: u64,
+    spread: f64,
+    latency: String,
+    scenarios: Vec<dcm_hil::sweep::ScenarioSweep>,
+    /// Wall time of the whole sweep (s).
+    wall_time_s: f64,
+}
+
+fn sweep(
+    json: bool,
+    runs: u32,
+    seed: u64,
+    paths: &[String],
+) -> Result<(), Box<dyn std::error::Error>> {
+    use dcm_hil::sweep::{
+        Draw, LATENCY_MS, RunOutcome, SPREAD, ScenarioSweep, drawn_text, run_dir,
+    };
+    let exe = hil_exe()?;
+    let latency =
+        dcm_hil::nodes::planner::Latency::Fixed(std::time::Duration::from_millis(LATENCY_MS));
+    let root = std::path::Path::new("target/hil/sweep");
+    let begun = std::time::Instant::now();
+    let mut scenarios = Vec::new();
+    for (index, path) in paths.iter().enumerate() {
+        let path = std::path::Path::new(path);
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("reading {}: {e}", path.display()))?;
+        let nominal = dcm_scenario::Scenario::from_str(&text, &path.display().to_string())?;
+        let mut outcomes = Vec::new();
+        for run in 0..runs {
+            let draw = Draw::new(&nominal, seed, u32::try_from(index)?, run);
+            let out_dir = run_dir(root, &nominal.name, run);
+            std::fs::create_dir_all(&out_dir)
+                .map_err(|e| format!("creating {}: {e}", out_dir.display()))?;
+            let file = out_dir.join("scenario.toml");
+            std::fs::write(
+                &file,
+                drawn_text(&text, &path.display().to_string(), &nominal.name, &draw)?,
+            )
+            .map_err(|e| format!("writing {}: {e}", file.display()))?;
+            let scenario = dcm_scenario::Scenario::from_file(&file)?;
+            let options = dcm_hil::orchestrator::RunOptions {
+                scenario_path: file,
+                out_dir: out_dir.clone(),
+                lcm_url: None,
+                latency,
+                grasp_s: dcm_hil::nodes::planner::GRASP_S,
+                mjcf: "mjcf".into(),
+                exe: exe.clone(),
+                progress: false,
+                log: None,
+            };
+            let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let report =
+                dcm_hil::orchestrator::run(&scenario, &options, interrupted).map_err(|e| chain(&e));
+            let outcome =
+                RunOutcome::new(run, &out_dir, draw, report.as_ref().map_err(Clone::clone));
+            eprintln!(
+                "{} run {run}: {} ({}) after {:.1} s simulated",
+                nominal.name, outcome.end_cause, outcome.ended, outcome.sim_time_s
+            );
+            outcomes.push(outcome);
+        }
+        scenarios.push(ScenarioSweep::new(&nominal.name, path, outcomes));
+    }
+    let report = SweepBench {
+        sweep: runs,
+        seed,
+        spread: SPREAD,
+        latency: latency.to_string(),
+        scenarios,
+        wall_time_s: begun.elapsed().as_secs_f64(),
+    };
+    if json {
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    for s in &report.scenarios {
+        let causes: Vec<String> = s
+            .failure_causes
+            .iter()
+            .map(|(cause, n)| format!("{cause} {n}"))
+            .collect();
+        println!(
+            "{:<24} {}/{} reached without a drop ({:.0}%); failures: {}",
+            s.scenario,
+            s.successes,
+            s.runs,
+            100.0 * s.success_rate,
+            if causes.is_empty() {
+                "none".to_owned()
+            } else {
+                causes.join(", ")
+            }
+        );
+        for o in &s.outcomes {
+            println!(
+                "  run {:>3}: mass {:5.2} kg, mu {:.3}, K [{:.0}, {:.0}, {:.2}], D [{:.1}, {:.1}, \
+                 {:.2}]: {} at {:.1} s",
+                o.run,
+                o.draw.mass_kg,
+                o.draw.friction,
+                o.draw.human_stiffness[0],
+                o.draw.human_stiffness[1],
+                o.draw.human_stiffness[2],
+                o.draw.human_damping[0],
+                o.draw.human_damping[1],
+                o.draw.human_damping[2],
+                o.ended,
+                o.sim_time_s
+            );
+        }
+    }
+    println!("({:.1} s)", report.wall_time_s);
+    Ok(())
+}
+
+/// An error and its sources, on one line.
+fn chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(e) = source {
+        text += &format!(": {e}");
+        source = e.source();
+    }
+    text
+}
+
+fn hil(
+    json: bool,
+    path: &std::path::Path,
+    latency_path: &std::path::Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let exe = hil_exe()?;
     let run = |path: &std::path::Path| -> Result<_, Box<dyn std::error::Error>> {
         let scenario = dcm_scenario::Scenario::from_file(path)?;
         let options = dcm_hil::orchestrator::RunOptions {
