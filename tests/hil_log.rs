@@ -105,6 +105,7 @@ fn an_interrupted_run_logs_every_channel_in_lcms_format() {
             "DCM_PLAN",
             "HIL_EVENT",
             "HIL_STOP",
+            "IK_STATUS",
             // liblcm's udpm provider checks itself on start: one per process.
             "LCM_SELF_TEST",
             "OBJECT_STATE",
@@ -129,6 +130,7 @@ fn an_interrupted_run_logs_every_channel_in_lcms_format() {
         ("OBJECT_STATE", &nodes["sim"]["ticks"]),
         ("ROBOT_STATE", &nodes["sim"]["ticks"]),
         ("ROBOT_COMMAND", &nodes["ik"]["ticks"]),
+        ("IK_STATUS", &nodes["ik"]["ticks"]),
         ("PARTNER_WRENCH", &nodes["human"]["wrenches"]),
         ("PARTNER_INTENT", &nodes["human"]["intents"]),
         ("DCM_PLAN", &nodes["planner"]["segments"]),

@@ -48,6 +48,7 @@ fn spy_once_lists_a_replayed_logs_channels_with_types_and_counts() {
         ("DCM_PLAN", "dcm.dcm_plan_t"),
         ("HIL_EVENT", "dcm.hil_event_t"),
         ("HIL_STOP", "dcm.hil_stop_t"),
+        ("IK_STATUS", "dcm.ik_status_t"),
         ("OBJECT_STATE", "dcm.object_state_t"),
         ("PARTNER_INTENT", "dcm.partner_intent_t"),
         ("PARTNER_WRENCH", "dcm.partner_wrench_t"),
@@ -86,4 +87,9 @@ fn spy_once_lists_a_replayed_logs_channels_with_types_and_counts() {
         "{stdout}"
     );
     assert!(line("HIL_STOP").ends_with("t 1.000 s, made up"), "{stdout}");
+    assert!(
+        line("IK_STATUS")
+            .contains("plan 0, track, palm errors 1.0/2.0 mm, OUT OF REACH, lift at limit"),
+        "{stdout}"
+    );
 }

@@ -3,7 +3,8 @@
 //! a plan is heard, grasps the plan's first contacts from clear of the box's end before the plan
 //! takes over, then keeps both palms on the planned contacts under the box, feeding the planned
 //! forces forward; when the measured box moves and the hands do not touch it they go for it,
-//! and when they hold it they keep it on the plan.
+//! and when they hold it they keep it on the plan. With every command comes the IK's status of
+//! that tick: its mode, the palms' task errors and its flags.
 
 mod support;
 
@@ -13,8 +14,8 @@ use std::time::Duration;
 
 use dcm_model::Pose;
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, DcmPlanKnot, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
-    RobotCommand, RobotState, Transport,
+    DCM_PLAN, DcmPlan, DcmPlanKnot, IK_STATUS, IkStatus, OBJECT_STATE, ObjectState, ROBOT_COMMAND,
+    ROBOT_STATE, RobotCommand, RobotState, Transport,
 };
 use dcm_robot::tracking::TrackingConfig;
 use dcm_robot::{ContactGeometry, IkConfig, PalmTarget, RobotModel, WholeBodyIk};
@@ -92,6 +93,7 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
         sink.borrow_mut().push(m)
     })
     .unwrap();
+    let statuses = support::inbox(&mut lcm, IK_STATUS);
     let names = ik.joint_names().to_vec();
     let robot_state = |utime: i64, q: &[f64]| RobotState {
         utime,
@@ -132,6 +134,34 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
     let hold = tick(&mut lcm, 0, &home, &at(start));
     assert_eq!((hold.plan_id, &hold.position), (-1, &home));
     assert!(hold.torque_ff.iter().all(|&t| t == 0.0));
+    // The status of a tick is published right after its command.
+    let status_of = |lcm: &mut Transport, utime: i64| -> IkStatus {
+        lcm.handle_until(Duration::from_millis(500), || {
+            statuses.borrow().iter().any(|s| s.utime == utime)
+        })
+        .unwrap();
+        let found = statuses.borrow().iter().find(|s| s.utime == utime).cloned();
+        found.expect("a status for every command")
+    };
+    let held = status_of(&mut lcm, 0);
+    assert_eq!((held.plan_id, held.mode), (-1, 0), "{held:?}");
+    assert!(held.plan_time.is_nan(), "{held:?}");
+    assert!(
+        held.position_error
+            .iter()
+            .chain(&held.angle_error)
+            .all(|e| e.is_nan()),
+        "no target while holding: {held:?}"
+    );
+    assert_eq!(
+        (
+            held.out_of_reach,
+            held.velocity_limited,
+            held.num_joints_at_limit
+        ),
+        (0, 0, 0),
+        "{held:?}"
+    );
 
     // A plan taking over at TAKEOVER_S; the robot goes where it is told, 200 ticks a second.
     lcm.publish(DCM_PLAN, &holding_plan(TAKEOVER_S)).unwrap();
@@ -173,6 +203,38 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
             "{on_plan:?}"
         );
     }
+    // Grasping before the take-over, tracking after it, each with its plan time; the robot
+    // went where it was told, so the set-points reached their targets.
+    let grasp = status_of(&mut lcm, 2_000_000);
+    assert_eq!((grasp.plan_id, grasp.mode), (0, 1), "{grasp:?}");
+    assert!(
+        (grasp.plan_time + TAKEOVER_S - 2.0).abs() < 1e-9,
+        "{grasp:?}"
+    );
+    let tracked = status_of(&mut lcm, utime);
+    assert_eq!((tracked.plan_id, tracked.mode), (0, 2), "{tracked:?}");
+    assert!((tracked.plan_time - 1.0).abs() < 1e-9, "{tracked:?}");
+    for h in 0..2 {
+        assert!(
+            tracked.position_error[h] < 2e-3 && tracked.angle_error[h] < 1f64.to_radians(),
+            "{tracked:?}"
+        );
+    }
+    // Flagged out of reach exactly when an IK joint sits at a position limit (the targets are
+    // met), each named as in ROBOT_STATE.
+    assert_eq!(
+        tracked.num_joints_at_limit as usize,
+        tracked.joints_at_limit.len()
+    );
+    assert!(
+        tracked.joints_at_limit.iter().all(|j| names.contains(j)),
+        "{tracked:?}"
+    );
+    assert_eq!(
+        tracked.out_of_reach,
+        i8::from(tracked.num_joints_at_limit > 0),
+        "{tracked:?}"
+    );
     // The planned forces (24.5 N up each, plus the squeeze) are fed forward.
     let last = commands.borrow().last().cloned().unwrap();
     assert!(last.torque_ff.iter().any(|t| t.abs() > 1.0), "{last:?}");
@@ -211,9 +273,20 @@ fn the_ik_holds_then_puts_the_palms_on_the_planned_contacts_of_the_measured_box(
         );
     }
 
+    status_of(&mut lcm, utime);
     support::stop(&lcm, utime);
     let counts = node.counts_within(Duration::from_secs(5));
     assert_eq!(counts["segments"], 1, "{counts}");
+    // One status for every tick, flagged out of reach exactly when the node counted it so.
+    let statuses = statuses.borrow();
+    let ticks = counts["ticks"].as_u64().unwrap();
+    assert_eq!(statuses.len() as u64, ticks, "{counts}");
+    let flagged = statuses.iter().filter(|s| s.out_of_reach == 1).count() as u64;
+    assert_eq!(
+        flagged,
+        counts["out_of_reach"].as_u64().unwrap(),
+        "{counts}"
+    );
     assert!(counts["grasping"].as_u64().unwrap() >= 790, "{counts}");
     assert!(counts["tracking"].as_u64().unwrap() >= 790, "{counts}");
 }

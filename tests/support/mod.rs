@@ -187,7 +187,8 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
 }
 
 /// Writes a made-up log of `seconds` of a run's traffic to `path` with the project's writer:
-/// every 10 ms (100 Hz) an object state, a robot state, a command, a wrench and a planner status;
+/// every 10 ms (100 Hz) an object state, a robot state, a command, an IK status, a wrench and a
+/// planner status;
 /// an intent each second; two plan segments and an event at the start; a stop at the end; and 10
 /// messages on `OTHER` whose bytes are no message of the project. Returns the messages per
 /// channel.
@@ -255,6 +256,19 @@ pub fn made_up_log(path: &Path, seconds: f64) -> BTreeMap<String, u64> {
             torque_ff: vec![0.0; 2],
         };
         put(t_us, ROBOT_COMMAND.name(), encode(&command).unwrap());
+        let ik = IkStatus {
+            utime: t_us,
+            plan_id: 0,
+            mode: 2,
+            plan_time: t_s,
+            position_error: [1e-3, 2e-3],
+            angle_error: [0.01, 0.02],
+            out_of_reach: 1,
+            num_joints_at_limit: 1,
+            joints_at_limit: vec!["lift".into()],
+            ..IkStatus::default()
+        };
+        put(t_us, IK_STATUS.name(), encode(&ik).unwrap());
         let wrench = PartnerWrench {
             utime: t_us,
             force_x: 1.0,

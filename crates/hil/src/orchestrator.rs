@@ -18,8 +18,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    Channel, DCM_PLAN, HIL_EVENT, HIL_STOP, HilStop, LcmType, OBJECT_STATE, PARTNER_INTENT,
-    PARTNER_WRENCH, PLANNER_STATUS, ROBOT_COMMAND, ROBOT_STATE, Transport, TransportError,
+    Channel, DCM_PLAN, HIL_EVENT, HIL_STOP, HilStop, IK_STATUS, LcmType, OBJECT_STATE,
+    PARTNER_INTENT, PARTNER_WRENCH, PLANNER_STATUS, ROBOT_COMMAND, ROBOT_STATE, Transport,
+    TransportError,
 };
 use dcm_scenario::Scenario;
 
@@ -191,6 +192,7 @@ pub fn run(
     let counted = [
         (ROBOT_STATE.name(), count(&mut lcm, ROBOT_STATE)?),
         (ROBOT_COMMAND.name(), count(&mut lcm, ROBOT_COMMAND)?),
+        (IK_STATUS.name(), count(&mut lcm, IK_STATUS)?),
         (PARTNER_WRENCH.name(), count(&mut lcm, PARTNER_WRENCH)?),
         (PARTNER_INTENT.name(), count(&mut lcm, PARTNER_INTENT)?),
         (PLANNER_STATUS.name(), count(&mut lcm, PLANNER_STATUS)?),

@@ -22,8 +22,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use dcm_msgs::{
-    DcmPlan, DecodeError, HilEvent, HilStop, LcmType, ObjectState, PartnerIntent, PartnerWrench,
-    PlannerStatus, Received, RobotCommand, RobotState, Transport, TransportError,
+    DcmPlan, DecodeError, HilEvent, HilStop, IkStatus, LcmType, ObjectState, PartnerIntent,
+    PartnerWrench, PlannerStatus, Received, RobotCommand, RobotState, Transport, TransportError,
 };
 
 /// One of the project's types: its name, fingerprint and key fields.
@@ -51,11 +51,12 @@ fn known<M: LcmType + KeyFields>() -> Known {
 }
 
 /// The project's types that travel on channels.
-fn known_types() -> [Known; 9] {
+fn known_types() -> [Known; 10] {
     [
         known::<ObjectState>(),
         known::<RobotState>(),
         known::<RobotCommand>(),
+        known::<IkStatus>(),
         known::<PartnerWrench>(),
         known::<PartnerIntent>(),
         known::<DcmPlan>(),
@@ -98,6 +99,32 @@ impl KeyFields for RobotCommand {
             self.plan_id,
             self.num_joints
         )
+    }
+}
+
+impl KeyFields for IkStatus {
+    fn key_fields(&self) -> String {
+        let mode = match self.mode {
+            0 => "hold",
+            1 => "grasp",
+            2 => "track",
+            _ => "mode?",
+        };
+        let mm = self.position_error.map(|e| e * 1e3);
+        let mut text = format!(
+            "t {:.3} s, plan {}, {mode}, palm errors {:.1}/{:.1} mm",
+            seconds(self.utime),
+            self.plan_id,
+            mm[0],
+            mm[1]
+        );
+        if self.out_of_reach != 0 {
+            text += ", OUT OF REACH";
+        }
+        if self.num_joints_at_limit > 0 {
+            text += &format!(", {} at limit", self.joints_at_limit.join(" "));
+        }
+        text
     }
 }
 

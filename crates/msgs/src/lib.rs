@@ -161,6 +161,9 @@ impl<M> ChannelFor<M> for &str {
 pub const ROBOT_STATE: Channel<RobotState> = Channel::new("ROBOT_STATE");
 /// Joint impedance set-points, IK -> sim, every control tick.
 pub const ROBOT_COMMAND: Channel<RobotCommand> = Channel::new("ROBOT_COMMAND");
+/// The IK's mode, palm task errors and flags of each command, IK -> orchestrator, every control
+/// tick.
+pub const IK_STATUS: Channel<IkStatus> = Channel::new("IK_STATUS");
 /// Object pose and velocity, sim -> human, planner, every control tick.
 pub const OBJECT_STATE: Channel<ObjectState> = Channel::new("OBJECT_STATE");
 /// The human's planar wrench on the object, human -> sim, every control tick.

@@ -50,6 +50,8 @@ fn every_type_round_trips_and_rejects_bad_lengths() {
     rejects_truncation_and_trailing::<RobotState>(&b);
     let b = round_trip(&support::sample_robot_command());
     rejects_truncation_and_trailing::<RobotCommand>(&b);
+    let b = round_trip(&support::sample_ik_status());
+    rejects_truncation_and_trailing::<IkStatus>(&b);
     let b = round_trip(&support::sample_object_state());
     rejects_truncation_and_trailing::<ObjectState>(&b);
     let b = round_trip(&support::sample_partner_wrench());

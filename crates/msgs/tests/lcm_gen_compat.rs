@@ -20,6 +20,7 @@ fn generated_hashes() -> Vec<(&'static str, u64, u64)> {
     vec![
         row::<RobotState>(),
         row::<RobotCommand>(),
+        row::<IkStatus>(),
         row::<ObjectState>(),
         row::<PartnerWrench>(),
         row::<PartnerIntent>(),
@@ -213,6 +214,7 @@ fn python_decodes_rust_bytes_and_rust_decodes_python_bytes() {
     let cases = [
         case(support::sample_robot_state()),
         case(support::sample_robot_command()),
+        case(support::sample_ik_status()),
         case(support::sample_object_state()),
         case(support::sample_partner_wrench()),
         case(support::sample_partner_intent()),

@@ -109,6 +109,8 @@ pub struct TrackingStep {
     pub joints_at_limit: Vec<usize>,
     /// A palm target was out of reach or a joint at its position limit.
     pub out_of_reach: bool,
+    /// Some joint moved at its velocity limit in the step from the last set-point.
+    pub velocity_limited: bool,
 }
 
 /// A plan's control law for one robot (module doc).
@@ -232,6 +234,7 @@ impl<'a> PlanTracker<'a> {
             errors: solution.errors,
             joints_at_limit: solution.joints_at_limit,
             out_of_reach: solution.out_of_reach,
+            velocity_limited: solution.velocity_limited,
         })
     }
 

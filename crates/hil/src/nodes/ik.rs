@@ -5,7 +5,10 @@
 //! contact). Before the first plan takes over, the hands grasp its first contacts (the law's
 //! plan time is then negative); before any plan is heard, the IK holds the posture the robot had
 //! when it was first heard. A plan's segments join as they arrive; past its last knot the last
-//! targets hold.
+//! targets hold. With every command goes an `IK_STATUS` of the same tick: the mode (holding,
+//! grasping, tracking), the plan time, each palm's task error at the set-point commanded
+//! ([`dcm_robot::TaskError`]) and the flags of the step (out of reach, velocity limited, the
+//! joints at a position limit).
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, VecDeque};
@@ -14,8 +17,8 @@ use std::time::Duration;
 
 use dcm_model::{ModelError, ObjectDescription, Plan, Pose, RigidObject};
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE, RobotCommand,
-    RobotState, Transport, TransportError,
+    DCM_PLAN, DcmPlan, IK_STATUS, IkStatus, OBJECT_STATE, ObjectState, ROBOT_COMMAND, ROBOT_STATE,
+    RobotCommand, RobotState, Transport, TransportError,
 };
 use dcm_robot::grasp::ObjectInertia;
 use dcm_robot::tracking::{MeasuredContact, ObjectMeasurement, PlanTracker, TrackingConfig};
@@ -55,6 +58,11 @@ pub enum IkNodeError {
     #[error("no message for {0:?} (is the simulator running?)")]
     Idle(Duration),
 }
+
+/// `ik_status_t`'s modes.
+pub const MODE_HOLD: i8 = 0;
+pub const MODE_GRASP: i8 = 1;
+pub const MODE_TRACK: i8 = 2;
 
 /// One plan as far as it has been received, in plan time.
 struct PlanParts {
@@ -140,6 +148,15 @@ pub fn run(
                 velocity: vec![0.0; n],
                 torque_ff: vec![0.0; n],
             };
+            let mut status = IkStatus {
+                utime: state.utime,
+                plan_id: -1,
+                mode: MODE_HOLD,
+                plan_time: f64::NAN,
+                position_error: [f64::NAN; 2],
+                angle_error: [f64::NAN; 2],
+                ..IkStatus::default()
+            };
             // The newest plan that has taken over; before any has, the first one (the grasp).
             let usable = || plans.iter().filter(|(_, p)| p.plan.knots.len() >= 2);
             let active = usable()
@@ -163,6 +180,24 @@ pub fn run(
                     counts.tracking += 1;
                 }
                 counts.out_of_reach += u64::from(step.out_of_reach);
+                let names = ik.joint_names();
+                let at_limit: Vec<String> = step
+                    .joints_at_limit
+                    .iter()
+                    .filter_map(|&k| names.get(k).cloned())
+                    .collect();
+                status = IkStatus {
+                    utime: state.utime,
+                    plan_id: id,
+                    mode: if t < 0.0 { MODE_GRASP } else { MODE_TRACK },
+                    plan_time: t,
+                    position_error: step.errors.map(|e| e.position),
+                    angle_error: step.errors.map(|e| e.angle),
+                    out_of_reach: i8::from(step.out_of_reach),
+                    velocity_limited: i8::from(step.velocity_limited),
+                    num_joints_at_limit: at_limit.len() as i32,
+                    joints_at_limit: at_limit,
+                };
                 for (k, &c) in columns.iter().enumerate() {
                     command.velocity[c] = step.qdot[k];
                     command.torque_ff[c] = step.tau[k];
@@ -174,6 +209,7 @@ pub fn run(
                 command.position[c] = value;
             }
             lcm.publish(ROBOT_COMMAND, &command)?;
+            lcm.publish(IK_STATUS, &status)?;
         }
     }
 }

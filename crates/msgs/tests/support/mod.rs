@@ -168,6 +168,18 @@ struct_json!(RobotCommand {
     velocity,
     torque_ff
 });
+struct_json!(IkStatus {
+    utime,
+    plan_id,
+    mode,
+    plan_time,
+    position_error,
+    angle_error,
+    out_of_reach,
+    velocity_limited,
+    num_joints_at_limit,
+    joints_at_limit
+});
 struct_json!(ObjectState {
     utime,
     x,
@@ -266,6 +278,21 @@ pub fn sample_robot_command() -> RobotCommand {
         position: vec![1.5, -1.5],
         velocity: vec![0.25, 0.125],
         torque_ff: vec![-12.0, 1e9],
+    }
+}
+
+pub fn sample_ik_status() -> IkStatus {
+    IkStatus {
+        utime: 5_000,
+        plan_id: 2,
+        mode: 2,
+        plan_time: -0.25,
+        position_error: [1.5e-3, 0.025],
+        angle_error: [0.01, 0.0],
+        out_of_reach: 1,
+        velocity_limited: 0,
+        num_joints_at_limit: 2,
+        joints_at_limit: vec!["lift_joint".into(), "left_joint_4".into()],
     }
 }
 
