@@ -51,6 +51,10 @@ fn a_bad_scenario_exits_with_one_line_before_any_process_starts() {
             good.replace("shape = \"box\"", "shape = \"torus\""),
         ),
         ("TOML syntax", good.replace("mass = 10.0", "mass = = 10.0")),
+        (
+            "goal out of reach",
+            good.replace("pose = [0.0, 1.13, 90.0]", "pose = [0.0, 2.5, 90.0]"),
+        ),
     ];
     for (what, text) in cases {
         let dir = tempfile::tempdir().unwrap();
@@ -68,6 +72,12 @@ fn a_bad_scenario_exits_with_one_line_before_any_process_starts() {
             "{what}: {stderr}"
         );
         assert!(!out.exists(), "{what}: the run began");
+        if what == "goal out of reach" {
+            assert!(
+                stderr.contains("goal.pose") && stderr.contains("workspaces"),
+                "{what}: {stderr}"
+            );
+        }
     }
 }
 
@@ -233,7 +243,7 @@ fn two_runs_at_once_hear_only_their_own_processes_and_skip_garbage() {
             (path, dir.path().join(format!("out_{name}")), private_url())
         })
         .collect();
-    let children: Vec<Child> = runs
+    let mut children: Vec<Child> = runs
         .iter()
         .map(|(path, out, url)| {
             hil(&[
@@ -251,7 +261,8 @@ fn two_runs_at_once_hear_only_their_own_processes_and_skip_garbage() {
             .unwrap()
         })
         .collect();
-    // Garbage on every channel of the first run while it runs.
+    // Garbage on every channel of the first run, until both runs have ended: however long the
+    // checks before a run's processes start take, its processes hear garbage.
     let lcm = dcm_msgs::Transport::open(&runs[0].2).unwrap();
     let channels = [
         "ROBOT_STATE",
@@ -263,7 +274,11 @@ fn two_runs_at_once_hear_only_their_own_processes_and_skip_garbage() {
         "DCM_PLAN",
     ];
     let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-    for round in 0..40 {
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let mut round = 0;
+    while children.iter_mut().any(|c| c.try_wait().unwrap().is_none()) {
+        assert!(Instant::now() < deadline, "the runs did not end");
+        round += 1;
         std::thread::sleep(Duration::from_millis(100));
         for channel in channels {
             seed ^= seed << 13;

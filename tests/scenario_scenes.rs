@@ -1,6 +1,7 @@
 //! The simulator's robot scene of every shipped scenario: `world.xml`'s robot with the scenario's
 //! object (shape, size, mass, friction) at its start pose, stepped at the scenario's time step;
-//! the box scenario's scene holds the same box as `mjcf/scene.xml`.
+//! the box scenario's scene holds the same box as `mjcf/scene.xml`. The robot can hold every
+//! shipped scenario's object at each of its goals (the check a run makes before it starts).
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +29,32 @@ fn scenarios() -> Vec<Scenario> {
 
 fn box_90deg() -> Result<Scenario, dcm_scenario::ScenarioError> {
     Scenario::from_file(root().join("scenarios/box_90deg.toml"))
+}
+
+#[test]
+fn every_scenarios_goals_are_within_the_hands_workspaces_and_one_far_above_is_not() {
+    use dcm_hil::planning::{ReachError, WORKSPACE_SPACING, goals_in_reach, robot_workspaces};
+    let workspaces = robot_workspaces().unwrap();
+    for scenario in scenarios() {
+        goals_in_reach(&scenario, workspaces, WORKSPACE_SPACING)
+            .unwrap_or_else(|e| panic!("{}: {e}", scenario.name));
+    }
+    let mut far = box_90deg().unwrap();
+    far.goal.z = 2.5;
+    let refused = goals_in_reach(&far, workspaces, WORKSPACE_SPACING);
+    assert!(
+        matches!(&refused, Err(ReachError::Unreachable { field, .. }) if field == "goal.pose"),
+        "{refused:?}"
+    );
+    // A later goal of the partner is checked too.
+    let mut changed = Scenario::from_file(root().join("scenarios/box_goal_change.toml")).unwrap();
+    changed.partner.changes[0].goal.z = -1.0;
+    let refused = goals_in_reach(&changed, workspaces, WORKSPACE_SPACING);
+    assert!(
+        matches!(&refused, Err(ReachError::Unreachable { field, .. })
+            if field == "partner.change[0].goal"),
+        "{refused:?}"
+    );
 }
 
 #[test]

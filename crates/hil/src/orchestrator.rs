@@ -77,6 +77,10 @@ pub enum RunError {
     Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
     Record(#[from] RecordError),
+    #[error("the robot's workspace export")]
+    Workspace(#[from] dcm_robot::RobotError),
+    #[error(transparent)]
+    Reach(#[from] crate::planning::ReachError),
 }
 
 /// Why a run ended: [`Ending::cause`] is the report's `end_cause`, its text the report's
@@ -148,14 +152,20 @@ const QUIET: Duration = Duration::from_millis(200);
 const DRAIN: Duration = Duration::from_secs(3);
 
 /// Runs `scenario` as `options` say until it ends; `interrupted` is set by the caller's signal
-/// handler. Writes `report.json` into `options.out_dir` and returns it.
+/// handler. Writes `report.json` into `options.out_dir` and returns it. Before any process
+/// starts (and before the output folder is made) the scenario is checked: the simulator's scene
+/// must load, and at every goal some pair of the object's contacts must lie within the hands'
+/// workspaces ([`crate::planning::goals_in_reach`]).
 pub fn run(
     scenario: &Scenario,
     options: &RunOptions,
     interrupted: Arc<AtomicBool>,
 ) -> Result<Report, RunError> {
-    // What the simulator will load must load, before any process starts.
+    // What the simulator will load must load, and the robot must be able to hold the object at
+    // the goals, before any process starts.
     crate::scene::robot_world(scenario, &options.mjcf)?;
+    let workspaces = crate::planning::robot_workspaces()?;
+    crate::planning::goals_in_reach(scenario, workspaces, crate::planning::WORKSPACE_SPACING)?;
     std::fs::create_dir_all(&options.out_dir).map_err(|source| RunError::Io {
         what: "creating",
         path: options.out_dir.clone(),

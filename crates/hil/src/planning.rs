@@ -4,14 +4,16 @@
 //! joins them into one plan ([`PlanRun`]) for the `plan` command and the benchmarks.
 
 use std::f64::consts::TAU;
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use dcm_holm::{HandPattern, PrimitiveKind, Settings, verify};
-use dcm_model::{ModelError, ObjectDescription, PartnerModel, Plan, Pose, RigidObject};
+use dcm_model::{ModelError, ObjectDescription, PartnerModel, Plan, Pose, RigidObject, rotate};
 use dcm_planner::{
     PlannerConfig, PlannerError, PrimitiveLibrary, SegmentResult, SegmentStatus, concatenate,
     outer_params,
 };
+use dcm_robot::{HandWorkspace, RobotError};
 use dcm_scenario::{PartnerIntent, PartnerSpec, PlanarPose, Scenario};
 use dcm_search::{
     ContactSet, DyadicParams, DyadicPlan, DyadicState, DyadicTask, HandLimits, box_task,
@@ -590,6 +592,121 @@ pub fn run_inputs(
         reaches_goal,
         success,
     })
+}
+
+/// Grid spacing of the robot's workspace export that scenarios are checked against (m): twice
+/// the export's default. On this project's 2-core machine the export took about 1 s of a run's
+/// start-up at this spacing, 3-5 s at the default (about 10 s unoptimized).
+pub const WORKSPACE_SPACING: f64 = 0.08;
+
+/// The robot's workspace export that scenarios are checked against:
+/// [`dcm_robot::hand_workspaces`] at the home stance (the base held where it stands), palms
+/// facing the object's nominal centre ([`dcm_robot::WorkspaceOptions`]'s defaults), on a grid
+/// of [`WORKSPACE_SPACING`]. Computed once per process.
+pub fn robot_workspaces() -> Result<&'static [HandWorkspace; 2], RobotError> {
+    static EXPORT: OnceLock<[HandWorkspace; 2]> = OnceLock::new();
+    if let Some(export) = EXPORT.get() {
+        return Ok(export);
+    }
+    let robot = dcm_robot::RobotModel::from_urdf_str(dcm_robot::BUNDLED_URDF)?;
+    let ik = dcm_robot::WholeBodyIk::new(&robot, dcm_robot::IkConfig::default())?;
+    let options = dcm_robot::WorkspaceOptions {
+        spacing: WORKSPACE_SPACING,
+        ..dcm_robot::WorkspaceOptions::default()
+    };
+    let export = dcm_robot::hand_workspaces(&ik, &options)?;
+    Ok(EXPORT.get_or_init(|| export))
+}
+
+/// Why a scenario's goal cannot be held by the robot.
+#[derive(Debug, thiserror::Error)]
+pub enum ReachError {
+    /// The object or its contact set could not be built.
+    #[error("the object's contacts: {0}")]
+    Contacts(String),
+    /// At the goal `field` (a dotted scenario key), no contact pair is within the hands' reach.
+    #[error(
+        "{field}: at [{x:.3} m, {z:.3} m, {phi_deg:.1} deg] no pair of the object's {contacts} \
+         contacts per hand lies within the hands' workspaces ({limits})"
+    )]
+    Unreachable {
+        field: String,
+        x: f64,
+        z: f64,
+        phi_deg: f64,
+        contacts: usize,
+        /// The hulls as checked, e.g. `left y [0.00, 0.72] m, z [0.92, 1.76] m; right ...`.
+        limits: String,
+    },
+}
+
+/// Checks that the robot can hold the object at every goal of `scenario` (`goal.pose` and each
+/// `partner.change[k].goal`): that some pair of distinct discrete contacts (the outer level's
+/// `planner.contacts_per_hand` on the outline) has, at the goal pose, its left contact within
+/// the left hand's workspace hull and its right contact within the right's. The world point of
+/// contact `c` at the pose `(x, z, phi)` is `(x, z) + R(phi) c` (world y, z). Each hull
+/// (`HandWorkspace::hull_y`, `hull_z`: nothing outside it is reachable) is grown by
+/// `margin` (m) on every side, the spacing of the grid it was measured on, so a contact the
+/// grid passed between two points is not refused.
+pub fn goals_in_reach(
+    scenario: &Scenario,
+    workspaces: &[HandWorkspace; 2],
+    margin: f64,
+) -> Result<(), ReachError> {
+    let object = object(scenario).map_err(|e| ReachError::Contacts(e.to_string()))?;
+    let count = scenario.planner.contacts_per_hand;
+    let set = ContactSet::for_shape(&object.description().shape, object.outline(), count)
+        .map_err(|e| ReachError::Contacts(e.to_string()))?;
+    let within = |w: &HandWorkspace, p: [f64; 2]| {
+        (w.hull_y[0] - margin..=w.hull_y[1] + margin).contains(&p[0])
+            && (w.hull_z[0] - margin..=w.hull_z[1] + margin).contains(&p[1])
+    };
+    let goals = std::iter::once(("goal.pose".to_owned(), scenario.goal)).chain(
+        scenario
+            .partner
+            .changes
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (format!("partner.change[{k}].goal"), c.goal)),
+    );
+    for (field, goal) in goals {
+        let points: Vec<[f64; 2]> = set
+            .iter()
+            .map(|c| {
+                let p = rotate(goal.phi, c.point);
+                [goal.x + p.x, goal.z + p.y]
+            })
+            .collect();
+        let held = |w: &HandWorkspace| -> Vec<usize> {
+            (0..points.len())
+                .filter(|&k| within(w, points[k]))
+                .collect()
+        };
+        let (left, right) = (held(&workspaces[0]), held(&workspaces[1]));
+        let pair = left.iter().any(|l| right.iter().any(|r| l != r));
+        if !pair {
+            let limits = [("left", &workspaces[0]), ("right", &workspaces[1])]
+                .map(|(name, w)| {
+                    format!(
+                        "{name} y [{:.2}, {:.2}] m, z [{:.2}, {:.2}] m",
+                        w.hull_y[0] - margin,
+                        w.hull_y[1] + margin,
+                        w.hull_z[0] - margin,
+                        w.hull_z[1] + margin
+                    )
+                })
+                .join("; ");
+            return Err(ReachError::Unreachable {
+                field,
+                x: goal.x,
+                z: goal.z,
+                phi_deg: goal.phi.to_degrees(),
+                contacts: count,
+                limits,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Plans `scenario` like the planner node: the primitives built first (see [`run_inputs`]).
