@@ -236,12 +236,31 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
         last.pose[2]
     );
     assert!(new.iter().all(|s| s.intent_goal[2] == 0.0));
+    // The replan, whose last segment went out, says how long making all of it took; the first
+    // plan, cut short, never completed.
+    lcm.handle_until(Duration::from_secs(5), || {
+        events.borrow().iter().any(|e| e.kind == "plan_complete")
+    })
+    .unwrap();
     let kinds: Vec<String> = events.borrow().iter().map(|e| e.kind.clone()).collect();
     assert_eq!(
         kinds,
-        ["plan", "planning", "replan"],
+        ["plan", "planning", "replan", "plan_complete"],
         "{:?}",
         events.borrow()
+    );
+    let complete = events.borrow()[3].clone();
+    assert!(
+        complete
+            .message
+            .starts_with(&format!("plan 1 complete: {} segments", new.len())),
+        "{complete:?}"
+    );
+    // The whole plan took at least its first segment's time.
+    let first_segment_s = events.borrow()[2].value;
+    assert!(
+        complete.value.is_finite() && complete.value >= first_segment_s,
+        "{complete:?} after {first_segment_s} s"
     );
     // The replan was announced with its take-over, where the simulator is to wait for it.
     let announced = events.borrow()[1].value;

@@ -46,6 +46,12 @@ pub struct ReplanRecord {
     pub at_s: f64,
     /// Wall time until its first segment was ready (s).
     pub first_segment_s: f64,
+    /// Wall time making the whole plan took (s): the first segment (`first_segment_s`), then
+    /// every later one as the receding horizon reached it, the waits between them not counted,
+    /// so never less than `first_segment_s` (the planner's
+    /// `plan_complete` event); `None` when its last segment was not handed out (the run ended,
+    /// another plan replaced it, or a segment failed).
+    pub full_s: Option<f64>,
     /// Wall time from the arrival of the state it was planned from to the first command that
     /// follows it (s; [`crate::arrivals::ArrivalLog`]); `None` if none came.
     pub latency_to_first_command_s: Option<f64>,
@@ -161,6 +167,8 @@ pub struct RunMonitor {
     faults: Vec<String>,
     events: Vec<(f64, String, String, String)>,
     replans: Vec<ReplanRecord>,
+    /// Of the newest plan heard, its index in `replans` (`None`: the first plan).
+    newest_replan: Option<usize>,
     first_plan_s: Option<f64>,
     verdict: Verdict,
 }
@@ -185,6 +193,7 @@ impl RunMonitor {
             faults: Vec::new(),
             events: Vec::new(),
             replans: Vec::new(),
+            newest_replan: None,
             first_plan_s: None,
             verdict: Verdict::Running,
         })
@@ -212,7 +221,9 @@ impl RunMonitor {
         );
     }
 
-    /// Takes an event: every one is recorded, faults and replans also as such.
+    /// Takes an event: every one is recorded, faults and replans also as such, and a
+    /// `plan_complete` as the full time of the newest plan if that is a replan (the planner
+    /// makes one plan at a time and completes it before it makes another).
     pub fn event(&mut self, event: &HilEvent) {
         self.events.push((
             event.utime as f64 * 1e-6,
@@ -228,14 +239,22 @@ impl RunMonitor {
                 if event.kind == "plan" && self.first_plan_s.is_none() {
                     self.first_plan_s = Some(event.value);
                 }
+                self.newest_replan = None;
                 if event.kind == "replan" {
+                    self.newest_replan = Some(self.replans.len());
                     self.replans.push(ReplanRecord {
                         at_s: event.utime as f64 * 1e-6,
                         first_segment_s: event.value,
+                        full_s: None,
                         latency_to_first_command_s: None,
                         cause: event.message.clone(),
                         utime: event.utime,
                     });
+                }
+            }
+            "plan_complete" => {
+                if let Some(replan) = self.newest_replan.and_then(|k| self.replans.get_mut(k)) {
+                    replan.full_s = Some(event.value);
                 }
             }
             _ => {}
@@ -559,6 +578,38 @@ mod tests {
         );
         assert!(r.dropped && !r.reached);
         assert!((r.max_tracking_error_m - 0.21).abs() < 1e-9, "{r:?}");
+    }
+
+    #[test]
+    fn a_replans_full_time_is_that_of_its_plan_complete_event() {
+        let mut m = RunMonitor::new(&scenario()).unwrap();
+        let event = |kind: &str, value: f64| HilEvent {
+            utime: 1_000_000,
+            source: "planner".into(),
+            kind: kind.into(),
+            message: String::new(),
+            value,
+        };
+        m.event(&event("plan", 0.2));
+        // The first plan's completion is no replan's.
+        m.event(&event("plan_complete", 0.9));
+        m.event(&event("replan", 0.05));
+        m.event(&event("plan_complete", 0.4));
+        // Replaced before its last segment went out.
+        m.event(&event("replan", 0.03));
+        m.event(&event("replan", 0.02));
+        m.event(&event("plan_complete", 0.1));
+        let r = m.report(
+            "done",
+            "reached",
+            1.0,
+            "zero",
+            BTreeMap::new(),
+            BTreeMap::new(),
+        );
+        let full: Vec<Option<f64>> = r.replans.iter().map(|p| p.full_s).collect();
+        assert_eq!(full, [Some(0.4), None, Some(0.1)]);
+        assert_eq!(r.first_plan_s, Some(0.2));
     }
 
     #[test]

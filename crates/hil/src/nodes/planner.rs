@@ -11,7 +11,8 @@
 //! velocity, with the hands' start contacts where the plan has them ([`held_start_contacts`]).
 //! Each plan and replan, with its cause and timings, goes on `HIL_EVENT`; so does a plan that
 //! failed, after which the node tries again from the measured state every second of simulated
-//! time (or at once on a new intent).
+//! time (or at once on a new intent), and a plan whose last segment has been handed out
+//! (`plan_complete`, with the wall time that making all its segments took).
 //!
 //! Times: a plan made from the measured state takes over at the time of that state plus the
 //! planning latency ([`Latency`]: by default the wall time planning took until its first segment
@@ -147,6 +148,10 @@ struct Current {
     /// Segments of this plan handed out, and the plan time where they end (s).
     handed_out: i32,
     end_s: f64,
+    /// Wall time spent making the segments handed out: the first with the set-up, the search
+    /// and its publication (the plan event's latency), then each later one's step of the stream
+    /// (the waits for the horizon between them not counted).
+    planning: Duration,
     /// The knots handed out, in plan time.
     handed: Plan,
 }
@@ -397,9 +402,13 @@ impl Decider<'_> {
                             plan.takeover_utime += micros(self.timing.grasp);
                         }
                     }
-                    publish_next(lcm, &mut plan, Some(first), now.utime, &mut self.counts)?;
+                    let complete =
+                        publish_next(lcm, &mut plan, Some(first), now.utime, &mut self.counts)?;
                     self.counts.plans += 1;
-                    let latency = begun.elapsed().as_secs_f64();
+                    // The first segment's time, out on DCM_PLAN, is where the plan's full time
+                    // starts.
+                    plan.planning = begun.elapsed();
+                    let latency = plan.planning.as_secs_f64();
                     let message = format!(
                         "plan {} toward {:.1} deg ({cause}): first segment in {latency:.3} s, \
                          takes over at {:.3} s",
@@ -413,6 +422,9 @@ impl Decider<'_> {
                         "replan"
                     };
                     lcm.publish(HIL_EVENT, &event(now.utime, kind, message, latency))?;
+                    if complete {
+                        publish_complete(lcm, &plan, now.utime)?;
+                    }
                     self.current = Some(plan);
                     self.failed_at = None;
                 }
@@ -437,8 +449,12 @@ impl Decider<'_> {
         let handed_out_until = plan.takeover_utime + micros_f(plan.end_s);
         if plan.stream.remaining() > 0 && handed_out_until < now.utime + micros(self.timing.horizon)
         {
+            let solving = Instant::now();
             let next = plan.stream.next();
-            publish_next(lcm, plan, next, now.utime, &mut self.counts)?;
+            plan.planning += solving.elapsed();
+            if publish_next(lcm, plan, next, now.utime, &mut self.counts)? {
+                publish_complete(lcm, plan, now.utime)?;
+            }
         }
         Ok(())
     }
@@ -494,6 +510,7 @@ fn first_plan(
         ),
         handed_out: 0,
         end_s: 0.0,
+        planning: Duration::ZERO,
         handed: Plan {
             object: inputs.object.description().clone(),
             knots: Vec::new(),
@@ -537,6 +554,7 @@ fn replan(
         from,
         handed_out: 0,
         end_s: 0.0,
+        planning: Duration::ZERO,
         handed: Plan {
             object: previous.handed.object,
             knots: Vec::new(),
@@ -584,17 +602,28 @@ fn partner_model(wanted: &PartnerIntent, bounds: &PartnerSpec) -> Result<Partner
     Ok(model)
 }
 
+/// `plan_complete` on `HIL_EVENT` for `plan`, whose last segment has been handed out, stamped
+/// `utime`: its value the wall time making its segments took (s, [`Current::planning`]).
+fn publish_complete(lcm: &Transport, plan: &Current, utime: i64) -> Result<(), TransportError> {
+    let full_s = plan.planning.as_secs_f64();
+    let message = format!(
+        "plan {} complete: {} segments, {:.2} s long, made in {full_s:.3} s",
+        plan.id, plan.handed_out, plan.end_s
+    );
+    lcm.publish(HIL_EVENT, &event(utime, "plan_complete", message, full_s))
+}
+
 /// Publishes the stream's `next` segment of `plan` on `DCM_PLAN` (a failed segment: nothing,
-/// the stream ends), stamped `utime`.
+/// the stream ends), stamped `utime`. Returns whether it was the plan's last segment.
 fn publish_next(
     lcm: &Transport,
     plan: &mut Current,
     next: Option<Result<SegmentResult, dcm_planner::PlannerError>>,
     utime: i64,
     counts: &mut PlannerCounts,
-) -> Result<(), TransportError> {
+) -> Result<bool, TransportError> {
     let segment = match next {
-        None => return Ok(()),
+        None => return Ok(false),
         Some(Ok(segment)) => segment,
         Some(Err(e)) => {
             // The stream has ended: the plan stops at the segments handed out.
@@ -602,7 +631,8 @@ fn publish_next(
                 "plan {} stops after {} segments: {e}",
                 plan.id, plan.handed_out
             );
-            return lcm.publish(HIL_EVENT, &event(utime, "plan_failed", message, f64::NAN));
+            lcm.publish(HIL_EVENT, &event(utime, "plan_failed", message, f64::NAN))?;
+            return Ok(false);
         }
     };
     let offset = plan.end_s;
@@ -647,7 +677,7 @@ fn publish_next(
     lcm.publish(DCM_PLAN, &message)?;
     plan.handed_out += 1;
     counts.segments += 1;
-    Ok(())
+    Ok(message.last == 1)
 }
 
 fn event(utime: i64, kind: &str, message: String, value: f64) -> HilEvent {
