@@ -65,6 +65,16 @@ fn planned_pose(plans: &[DcmPlan], t_s: f64) -> [f64; 3] {
     }
 }
 
+/// The simulated time up to which the planner's newest announced plan (`planning`) lets the
+/// simulator run, while that plan has neither come nor failed (s).
+fn awaited_at(events: &[HilEvent]) -> Option<f64> {
+    let i = events.iter().rposition(|e| e.kind == "planning")?;
+    let done = events[i + 1..]
+        .iter()
+        .any(|e| matches!(e.kind.as_str(), "plan" | "replan" | "plan_failed"));
+    (!done).then_some(events[i].value)
+}
+
 /// Segment `k`'s start in simulated time (s).
 fn start_s(segment: &DcmPlan) -> f64 {
     (segment.takeover_utime as f64 * 1e-6) + segment.knots[0].t
@@ -103,10 +113,9 @@ struct Run {
     events: Rc<RefCell<Vec<HilEvent>>>,
 }
 
-/// Starts the planner with `flags` (besides the horizon) and tells
-/// it the intent and the start state until its first segment comes (the node subscribes only
-/// once it runs).
-fn start_planning_with(flags: &[&str]) -> Run {
+/// Starts the planner with `flags` (besides the horizon) on a private URL, with this test's
+/// transport listening to its plans and events.
+fn start_node(flags: &[&str]) -> Run {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("follower_turn.toml");
     std::fs::write(&path, support::box_scenario("follower_turn", 90.0, PARTNER)).unwrap();
@@ -125,14 +134,6 @@ fn start_planning_with(flags: &[&str]) -> Run {
     let sink = Rc::clone(&events);
     lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while plans.borrow().is_empty() {
-        assert!(Instant::now() < deadline, "no plan");
-        lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
-        lcm.publish(OBJECT_STATE, &support::object_state(0.0, START, [0.0; 3]))
-            .unwrap();
-        lcm.handle_timeout(Duration::from_millis(200)).unwrap();
-    }
     Run {
         _dir: dir,
         node,
@@ -140,6 +141,28 @@ fn start_planning_with(flags: &[&str]) -> Run {
         plans,
         events,
     }
+}
+
+/// Tells `run`'s node the intent and the object at `pose`, again and again, until `until` holds
+/// for what it published (the node subscribes only once it runs).
+fn tell_until(run: &mut Run, pose: [f64; 3], until: impl Fn(&Run) -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !until(run) {
+        assert!(Instant::now() < deadline, "{:?}", run.events.borrow());
+        run.lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
+        run.lcm
+            .publish(OBJECT_STATE, &support::object_state(0.0, pose, [0.0; 3]))
+            .unwrap();
+        run.lcm.handle_timeout(Duration::from_millis(200)).unwrap();
+    }
+}
+
+/// Starts the planner with `flags` and tells it the intent and the start state until its
+/// first segment comes.
+fn start_planning_with(flags: &[&str]) -> Run {
+    let mut run = start_node(flags);
+    tell_until(&mut run, START, |r| !r.plans.borrow().is_empty());
+    run
 }
 
 fn start_planning() -> Run {
@@ -198,6 +221,11 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
         if t >= 2.0 && replanned_at.is_none() {
             lcm.publish(PARTNER_INTENT, &intent(0.0)).unwrap();
             replanned_at = Some(plans.borrow().len());
+        }
+        // As the simulator does: no state past a plan's announced take-over before the plan.
+        while awaited_at(&events.borrow()).is_some_and(|at| at <= t) {
+            assert!(Instant::now() < deadline, "the announced plan did not come");
+            lcm.handle_timeout(Duration::from_millis(50)).unwrap();
         }
         let pose = planned_pose(&plans.borrow(), t);
         lcm.publish(OBJECT_STATE, &support::object_state(t, pose, [0.0; 3]))
@@ -269,7 +297,8 @@ fn the_planner_hands_out_segments_on_its_horizon_and_replans_on_a_new_intent() {
 
     support::stop(&lcm, (t * 1e6) as i64);
     let counts = node.counts_within(Duration::from_secs(5));
-    assert_eq!(counts["plans"], 2, "{counts}");
+    let heard: Vec<String> = events.borrow().iter().map(|e| e.message.clone()).collect();
+    assert_eq!(counts["plans"], 2, "{counts} {heard:?}");
     assert_eq!(counts["failed_plans"], 0, "{counts}");
     assert_eq!(counts["rejected"], 1, "{counts}");
     assert_eq!(counts["segments"].as_u64().unwrap(), plans.len() as u64);
@@ -339,32 +368,19 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
 
 #[test]
 fn a_plan_with_no_segment_is_reported_failed_so_the_simulator_does_not_wait_for_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("follower_turn.toml");
-    std::fs::write(&path, support::box_scenario("follower_turn", 90.0, PARTNER)).unwrap();
-    let path = path.display().to_string();
-    let url = private_url();
-    let args = ["planner", &path, "--lcm-url", &url, "--latency", "fixed:40"];
-    let mut node = Node::start(&args);
-    let mut lcm = Transport::open(&url).unwrap();
-    let plans: Rc<RefCell<Vec<DcmPlan>>> = Rc::default();
-    let events: Rc<RefCell<Vec<HilEvent>>> = Rc::default();
-    let sink = Rc::clone(&plans);
-    lcm.subscribe(DCM_PLAN, move |m: DcmPlan| sink.borrow_mut().push(m))
-        .unwrap();
-    let sink = Rc::clone(&events);
-    lcm.subscribe(HIL_EVENT, move |m: HilEvent| sink.borrow_mut().push(m))
-        .unwrap();
+    let mut run = start_node(&["--latency", "fixed:40"]);
     // The object is already at the goal: the outer level has nothing to plan.
     let at_goal = [START[0], START[1], 90f64.to_radians()];
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !events.borrow().iter().any(|e| e.kind == "plan_failed") {
-        assert!(Instant::now() < deadline, "{:?}", events.borrow());
-        lcm.publish(PARTNER_INTENT, &intent(90.0)).unwrap();
-        lcm.publish(OBJECT_STATE, &support::object_state(0.0, at_goal, [0.0; 3]))
-            .unwrap();
-        lcm.handle_timeout(Duration::from_millis(200)).unwrap();
-    }
+    tell_until(&mut run, at_goal, |r| {
+        r.events.borrow().iter().any(|e| e.kind == "plan_failed")
+    });
+    let Run {
+        _dir,
+        mut node,
+        lcm,
+        plans,
+        events,
+    } = run;
     let events = events.borrow();
     let announced = events.iter().position(|e| e.kind == "planning");
     let failed = events.iter().position(|e| e.kind == "plan_failed");

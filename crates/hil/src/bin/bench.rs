@@ -239,20 +239,8 @@ fn sweep(
             )
             .map_err(|e| format!("writing {}: {e}", file.display()))?;
             let scenario = dcm_scenario::Scenario::from_file(&file)?;
-            let options = dcm_hil::orchestrator::RunOptions {
-                scenario_path: file,
-                out_dir: out_dir.clone(),
-                lcm_url: None,
-                latency,
-                grasp_s: dcm_hil::nodes::planner::GRASP_S,
-                mjcf: "mjcf".into(),
-                exe: exe.clone(),
-                progress: false,
-                log: None,
-            };
-            let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-            let report =
-                dcm_hil::orchestrator::run(&scenario, &options, interrupted).map_err(|e| chain(&e));
+            let report = through_processes(&scenario, file, out_dir.clone(), latency, &exe)
+                .map_err(|e| chain(&e));
             let outcome =
                 RunOutcome::new(run, &out_dir, draw, report.as_ref().map_err(Clone::clone));
             eprintln!(
@@ -326,6 +314,30 @@ fn chain(error: &dyn std::error::Error) -> String {
     text
 }
 
+/// One run of `scenario` (loaded from `scenario_path`) through all processes as the benchmarks
+/// make it: into `out_dir`, with the default grasp and MuJoCo files, no progress line, no log.
+fn through_processes(
+    scenario: &dcm_scenario::Scenario,
+    scenario_path: std::path::PathBuf,
+    out_dir: std::path::PathBuf,
+    latency: dcm_hil::nodes::planner::Latency,
+    exe: &std::path::Path,
+) -> Result<dcm_hil::monitor::Report, dcm_hil::orchestrator::RunError> {
+    let options = dcm_hil::orchestrator::RunOptions {
+        scenario_path,
+        out_dir,
+        lcm_url: None,
+        latency,
+        grasp_s: dcm_hil::nodes::planner::GRASP_S,
+        mjcf: "mjcf".into(),
+        exe: exe.to_owned(),
+        progress: false,
+        log: None,
+    };
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    dcm_hil::orchestrator::run(scenario, &options, interrupted)
+}
+
 fn hil(
     json: bool,
     path: &std::path::Path,
@@ -334,22 +346,14 @@ fn hil(
     let exe = hil_exe()?;
     let run = |path: &std::path::Path| -> Result<_, Box<dyn std::error::Error>> {
         let scenario = dcm_scenario::Scenario::from_file(path)?;
-        let options = dcm_hil::orchestrator::RunOptions {
-            scenario_path: path.to_owned(),
-            out_dir: std::path::Path::new("target/hil/bench").join(&scenario.name),
-            lcm_url: None,
-            latency: dcm_hil::nodes::planner::Latency::Measured,
-            grasp_s: dcm_hil::nodes::planner::GRASP_S,
-            mjcf: "mjcf".into(),
-            exe: exe.clone(),
-            progress: false,
-            log: None,
-        };
-        let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        Ok(dcm_hil::orchestrator::run(
+        let out_dir = std::path::Path::new("target/hil/bench").join(&scenario.name);
+        let latency = dcm_hil::nodes::planner::Latency::Measured;
+        Ok(through_processes(
             &scenario,
-            &options,
-            interrupted,
+            path.to_owned(),
+            out_dir,
+            latency,
+            &exe,
         )?)
     };
     let report = run(path)?;
