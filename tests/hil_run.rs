@@ -2,7 +2,8 @@
 //! process starts; a run writes its report and leaves no process behind, whether it ends by its
 //! time limit or because a process died; two runs at once each hear only their own processes,
 //! and with a fixed planning latency run bit-identically; bytes that are no message are counted
-//! and skipped by every process; box_90deg and box_goal_change reach their goals.
+//! and skipped by every process; box_90deg, box_goal_change and parallelogram_60deg reach their
+//! goals.
 
 mod support;
 
@@ -448,4 +449,26 @@ fn two_lockstep_runs_with_a_fixed_latency_at_once_are_bit_identical() {
         "no plan took over"
     );
     assert!(traces[0] == traces[1], "the two runs' traces differ");
+}
+
+#[test]
+fn parallelogram_60deg_lifts_and_turns_to_its_goal_without_a_drop() {
+    // The object rises 0.1 m while it turns 60 deg; it comes to rest within the tolerances only
+    // through plans made anew from its measured, moving state.
+    let dir = tempfile::tempdir().unwrap();
+    let path = shipped_in("parallelogram_60deg", dir.path(), "parallelogram_run", 60.0);
+    let out = dir.path().join("out");
+    let output = fixed_latency_run(&path, &out).output().unwrap();
+    let r = report(&out);
+    assert_eq!(output.status.code(), Some(0), "{r}");
+    assert_eq!(
+        (&r["reached"], &r["dropped"]),
+        (&true.into(), &false.into()),
+        "{r}"
+    );
+    let [x, z, phi] = [0, 1, 2].map(|i| r["final_pose"][i].as_f64().unwrap());
+    assert!(
+        (phi - 60.0).abs() <= 5.0 && x.hypot(z - 1.23) <= 0.05,
+        "{r}"
+    );
 }
