@@ -327,28 +327,12 @@ fn box_goal_change_reaches_the_partners_new_goal_without_a_drop() {
     // Figs. 17/18's task: the partner wants 150 deg, then -55 deg from 8 s. Toward 150 deg the
     // planner finds no start contacts (the leading partner's issue); toward -55 deg it plans, the
     // partner holds the box while the hands grasp it, and the dyad turns it there.
-    let dir = tempfile::tempdir().unwrap();
-    let path = shipped_in("box_goal_change", dir.path(), "goal_change_run", 60.0);
-    let out = dir.path().join("out");
-    let output = hil(&[
-        path.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-        "--latency".as_ref(),
-        "fixed:50".as_ref(),
-    ])
-    .output()
-    .unwrap();
-    let r = report(&out);
-    assert_eq!(output.status.code(), Some(0), "{r}");
-    assert_eq!(
-        (&r["reached"], &r["dropped"]),
-        (&true.into(), &false.into()),
-        "{r}"
+    let r = reaches_its_goal(
+        "box_goal_change",
+        "goal_change_run",
+        60.0,
+        [0.0, 1.13, -55.0],
     );
-    assert_eq!(r["ended"], "reached the goal");
-    let phi = r["final_pose"][2].as_f64().unwrap();
-    assert!((phi + 55.0).abs() <= 5.0, "{r}");
     // The run's first plan is the one toward the new goal, after the partner changed it.
     let plans: Vec<&serde_json::Value> = r["events"]
         .as_array()
@@ -363,7 +347,6 @@ fn box_goal_change_reaches_the_partners_new_goal_without_a_drop() {
         "{r}"
     );
     assert!(r["first_plan_s"].as_f64().unwrap() > 0.0, "{r}");
-    assert!(r["faults"].as_array().unwrap().is_empty(), "{r}");
     // A replan that took over is timed to the first command that followed it.
     let latencies: Vec<f64> = r["replans"]
         .as_array()
@@ -389,12 +372,12 @@ fn fixed_latency_run(scenario: &Path, out: &Path) -> Command {
     ])
 }
 
-#[test]
-fn box_90deg_regrasps_and_reaches_the_goal_without_a_drop() {
-    // Fig. 19's task: the partner leads the box to 90 deg; the hands start on the side faces,
-    // and the left one moves under the box on the way.
+/// Runs the shipped scenario `shipped` (as `name`, at most `limit_s` of simulated time) with a
+/// fixed latency and checks that it reached `goal` (x m, z m, phi deg) within the default
+/// `[success]` tolerances without a drop, exit 0; returns its report.
+fn reaches_its_goal(shipped: &str, name: &str, limit_s: f64, goal: [f64; 3]) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
-    let path = shipped_in("box_90deg", dir.path(), "box_90deg_run", 60.0);
+    let path = shipped_in(shipped, dir.path(), name, limit_s);
     let out = dir.path().join("out");
     let output = fixed_latency_run(&path, &out).output().unwrap();
     let r = report(&out);
@@ -406,15 +389,23 @@ fn box_90deg_regrasps_and_reaches_the_goal_without_a_drop() {
     );
     let [x, z, phi] = [0, 1, 2].map(|i| r["final_pose"][i].as_f64().unwrap());
     assert!(
-        (phi - 90.0).abs() <= 5.0 && x.hypot(z - 1.13) <= 0.05,
+        (phi - goal[2]).abs() <= 5.0 && (x - goal[0]).hypot(z - goal[1]) <= 0.05,
         "{r}"
     );
+    assert!(r["faults"].as_array().unwrap().is_empty(), "{r}");
+    r
+}
+
+#[test]
+fn box_90deg_regrasps_and_reaches_the_goal_without_a_drop() {
+    // Fig. 19's task: the partner leads the box to 90 deg; the hands start on the side faces,
+    // and the left one moves under the box on the way.
+    let r = reaches_its_goal("box_90deg", "box_90deg_run", 60.0, [0.0, 1.13, 90.0]);
     let regrasps = r["regrasp_events"].as_array().unwrap();
     assert!(
         regrasps.iter().any(|g| g["hand"] == "left"),
         "a regrasp of the left arm: {r}"
     );
-    assert!(r["faults"].as_array().unwrap().is_empty(), "{r}");
 }
 
 #[test]
@@ -455,20 +446,10 @@ fn two_lockstep_runs_with_a_fixed_latency_at_once_are_bit_identical() {
 fn parallelogram_60deg_lifts_and_turns_to_its_goal_without_a_drop() {
     // The object rises 0.1 m while it turns 60 deg; it comes to rest within the tolerances only
     // through plans made anew from its measured, moving state.
-    let dir = tempfile::tempdir().unwrap();
-    let path = shipped_in("parallelogram_60deg", dir.path(), "parallelogram_run", 60.0);
-    let out = dir.path().join("out");
-    let output = fixed_latency_run(&path, &out).output().unwrap();
-    let r = report(&out);
-    assert_eq!(output.status.code(), Some(0), "{r}");
-    assert_eq!(
-        (&r["reached"], &r["dropped"]),
-        (&true.into(), &false.into()),
-        "{r}"
-    );
-    let [x, z, phi] = [0, 1, 2].map(|i| r["final_pose"][i].as_f64().unwrap());
-    assert!(
-        (phi - 60.0).abs() <= 5.0 && x.hypot(z - 1.23) <= 0.05,
-        "{r}"
+    reaches_its_goal(
+        "parallelogram_60deg",
+        "parallelogram_run",
+        60.0,
+        [0.0, 1.23, 60.0],
     );
 }
