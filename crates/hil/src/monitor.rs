@@ -483,6 +483,12 @@ impl RunMonitor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `m`'s report of a run that ended with `ended` (`cause`), 1 s of wall time, no latency,
+    /// no message or node counts.
+    fn report_of(m: &RunMonitor, ended: &str, cause: &'static str) -> Report {
+        m.report(ended, cause, 1.0, "zero", BTreeMap::new(), BTreeMap::new())
+    }
     use dcm_msgs::DcmPlanKnot;
 
     fn scenario() -> Scenario {
@@ -544,14 +550,7 @@ mod tests {
             let v = m.object_state(&state(t, goal, [0.0; 3]));
             assert_eq!(v == Verdict::Reached, k == 100, "at {t} s: {v:?}");
         }
-        let r = m.report(
-            "done",
-            "reached",
-            1.0,
-            "zero",
-            BTreeMap::new(),
-            BTreeMap::new(),
-        );
+        let r = report_of(&m, "done", "reached");
         assert!(r.reached && !r.dropped);
     }
 
@@ -568,14 +567,7 @@ mod tests {
             m.object_state(&state(1.5, [0.0, 0.92, 0.0], [0.0; 3])),
             Verdict::Dropped
         );
-        let r = m.report(
-            "dropped",
-            "dropped",
-            1.0,
-            "zero",
-            BTreeMap::new(),
-            BTreeMap::new(),
-        );
+        let r = report_of(&m, "dropped", "dropped");
         assert!(r.dropped && !r.reached);
         assert!((r.max_tracking_error_m - 0.21).abs() < 1e-9, "{r:?}");
     }
@@ -599,14 +591,7 @@ mod tests {
         m.event(&event("replan", 0.03));
         m.event(&event("replan", 0.02));
         m.event(&event("plan_complete", 0.1));
-        let r = m.report(
-            "done",
-            "reached",
-            1.0,
-            "zero",
-            BTreeMap::new(),
-            BTreeMap::new(),
-        );
+        let r = report_of(&m, "done", "reached");
         let full: Vec<Option<f64>> = r.replans.iter().map(|p| p.full_s).collect();
         assert_eq!(full, [Some(0.4), None, Some(0.1)]);
         assert_eq!(r.first_plan_s, Some(0.2));
