@@ -595,8 +595,8 @@ pub fn run_inputs(
 }
 
 /// Grid spacing of the robot's workspace export that scenarios are checked against (m): twice
-/// the export's default. On this project's 2-core machine the export took about 1 s of a run's
-/// start-up at this spacing, 3-5 s at the default (about 10 s unoptimized).
+/// the export's default, a quarter of the grid points, as the check runs before every run's
+/// processes start; the hulls are grown by this spacing, so nothing reachable is refused.
 pub const WORKSPACE_SPACING: f64 = 0.08;
 
 /// The robot's workspace export that scenarios are checked against:
