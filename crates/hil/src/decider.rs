@@ -12,7 +12,8 @@
 //! the next plan id. When the measured object is farther from the plan handed out than the
 //! deviation bounds ([`Timing::deviation`]), or a plan has ended with the object outside the
 //! scenario's `[success]` tolerances of its goal, it plans anew from the measured pose and
-//! velocity, with the hands' start contacts where the plan has them ([`held_start_contacts`]).
+//! velocity, with the hands' start contacts where the plan has them and no others
+//! ([`held_inputs`]).
 //! Each plan and replan, with its cause and timings, goes on `HIL_EVENT`; so does a plan that
 //! failed, after which it tries again from the measured state every second of simulated time (or
 //! at once on a new intent), and a plan whose last segment has been handed out
@@ -36,7 +37,7 @@ use dcm_scenario::{AxisGains, PartnerSpec, PlanarPose, Scenario};
 use serde::Serialize;
 
 use crate::plan_message::knot_message;
-use crate::planning::{PlanningError, held_start_contacts, inputs, inputs_with, prepare_library};
+use crate::planning::{PlanningError, held_inputs, inputs, prepare_library};
 
 /// Where the decisions go: each segment handed out (`DCM_PLAN`) and each event (`HIL_EVENT`),
 /// in the order they are made.
@@ -476,7 +477,7 @@ fn first_plan(
     let task = scenario_for(scenario, now, wanted);
     let fail = |e: PlanningError| (e.to_string(), None);
     let inputs = match held {
-        Some(held) => inputs_with(&task, held_start_contacts(held)),
+        Some(held) => held_inputs(&task, held),
         None => inputs(&task),
     }
     .map_err(fail)?;

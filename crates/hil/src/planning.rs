@@ -59,6 +59,11 @@ pub enum PlanningError {
     /// No start contact pair is feasible and has a discrete path to the goal.
     #[error("no start contacts at {phi_deg:.1} deg from which the outer level finds a path")]
     NoStart { phi_deg: f64 },
+    /// The outer level finds no path from the contacts the hands hold.
+    #[error(
+        "no path from the held contacts {contacts:?} at {phi_deg:.1} deg (the hands keep them)"
+    )]
+    NoPathFromHeld { contacts: [usize; 2], phi_deg: f64 },
     /// The planner returned no segment (start and goal are the same state).
     #[error("the plan has no segment: start and goal are the same discrete state")]
     Empty,
@@ -292,34 +297,54 @@ pub fn start_contacts(
         })
 }
 
-/// A chooser of start contacts for a plan made while the hands hold the object at the polar
-/// angles `held` (`[left, right]`, object frame): the discrete contacts nearest them if the
-/// outer level plans from there, else those of [`start_contacts`].
-pub fn held_start_contacts(
-    held: [f64; 2],
-) -> impl FnOnce(
-    &RigidObject,
-    &PartnerModel,
-    &PlannerConfig,
-    &DyadicTask,
-) -> Result<[usize; 2], PlanningError> {
-    move |object, partner, config, task| {
-        let set = ContactSet::for_shape(
-            &object.description().shape,
-            object.outline(),
-            config.search.contacts_per_hand,
-        )?;
-        let pair = held.map(|beta| set.nearest(beta.rem_euclid(TAU)));
-        let from_held = DyadicTask {
-            start_contacts: pair,
-            ..*task
-        };
-        if has_path(object, partner, config, &from_held) {
-            Ok(pair)
-        } else {
-            start_contacts(object, partner, config, task)
-        }
-    }
+/// All planner inputs for a plan made anew while the hands hold the object at the polar angles
+/// `held` (`[left, right]`, object frame): the start contacts are the discrete contacts nearest
+/// them and no others, since a hand that holds cannot jump to another contact. The outer level's
+/// nominal centre is the scenario's start position (the measured one) or, where the reach rules
+/// reject the held contacts there, its goal position, to which the plan's segments carry the
+/// object back ([`dcm_planner::SegmentStream`]'s nominal line): a hand that holds a drifted object
+/// at the edge of its reach box is where it is.
+pub fn held_inputs(scenario: &Scenario, held: [f64; 2]) -> Result<PlanInputs, PlanningError> {
+    let object = object(scenario)?;
+    let partner = partner(scenario)?;
+    let set = ContactSet::for_shape(
+        &object.description().shape,
+        object.outline(),
+        scenario.planner.contacts_per_hand,
+    )?;
+    let task = DyadicTask {
+        start_phi: scenario.start.phi,
+        start_contacts: held.map(|beta| set.nearest(beta.rem_euclid(TAU))),
+        goal_phi: scenario.goal.phi,
+        goal_contacts: None,
+    };
+    let centres = [
+        [scenario.start.x, scenario.start.z],
+        [scenario.goal.x, scenario.goal.z],
+    ];
+    let config = centres
+        .into_iter()
+        .map(|centre| {
+            let search = DyadicParams {
+                centre,
+                ..dyadic_params(scenario)
+            };
+            planner_config(scenario, &object, search)
+        })
+        .find(|config| has_path(&object, &partner, config, &task))
+        .ok_or(PlanningError::NoPathFromHeld {
+            contacts: task.start_contacts,
+            phi_deg: task.start_phi.to_degrees(),
+        })?;
+    Ok(PlanInputs {
+        task,
+        object,
+        partner,
+        config,
+        goal: scenario.goal,
+        orientation_tol: scenario.success.orientation_tol,
+        position_tol: scenario.success.position_tol_m,
+    })
 }
 
 /// All planner inputs for `scenario`: start and goal orientations from its poses, the start
@@ -717,4 +742,78 @@ pub fn run_plan(scenario: &Scenario) -> Result<PlanRun, PlanningError> {
     let mut run = run_inputs(&inputs, &mut library)?;
     run.build_s += start_up.as_secs_f64();
     Ok(run)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// box_90deg as its planner saw it at 12.5 s of a run (`--latency fixed:50`): the first
+    /// plan ended 7.5 cm and 9 deg short of the goal, the box drifted 5.6 cm toward the left
+    /// arm, the hands holding it at the contacts the plan had landed them on.
+    fn drifted_box() -> (Scenario, [f64; 2]) {
+        let mut scenario = Scenario::from_str(
+            include_str!("../../../scenarios/box_90deg.toml"),
+            "box_90deg.toml",
+        )
+        .unwrap();
+        scenario.start = PlanarPose {
+            x: 0.0559,
+            z: 1.0802,
+            phi: 1.4096,
+        };
+        (scenario, [-0.620, std::f64::consts::PI])
+    }
+
+    #[test]
+    fn a_plan_made_while_the_hands_hold_starts_from_the_held_contacts() {
+        let (scenario, held) = drifted_box();
+        let inputs = held_inputs(&scenario, held).unwrap();
+        let set = ContactSet::for_shape(
+            &inputs.object.description().shape,
+            inputs.object.outline(),
+            scenario.planner.contacts_per_hand,
+        )
+        .unwrap();
+        for (h, beta) in held.into_iter().enumerate() {
+            let contact = set.get(inputs.task.start_contacts[h]).unwrap();
+            let off = (contact.beta - beta).rem_euclid(TAU);
+            assert!(off.min(TAU - off) < 0.2, "hand {h}: {contact:?} for {beta}");
+        }
+        // At the measured centre the right hand's contact lies outside its reach box; the outer
+        // level plans about the goal position, where the plan carries the box back to.
+        let at_start = planner_config(&scenario, &inputs.object, dyadic_params(&scenario));
+        assert!(!has_path(
+            &inputs.object,
+            &inputs.partner,
+            &at_start,
+            &inputs.task
+        ));
+        assert_eq!(
+            inputs.config.search.centre,
+            [scenario.goal.x, scenario.goal.z]
+        );
+        assert!(has_path(
+            &inputs.object,
+            &inputs.partner,
+            &inputs.config,
+            &inputs.task
+        ));
+        // Chosen afresh, the start contacts would be others: both hands would jump.
+        let fresh = inputs_with(&scenario, start_contacts).unwrap();
+        assert_ne!(fresh.task.start_contacts, inputs.task.start_contacts);
+    }
+
+    #[test]
+    fn held_contacts_without_a_path_fail_the_plan_rather_than_move_the_hands() {
+        let (scenario, _) = drifted_box();
+        // Both hands on the right side face: rule 1 holds at no orientation.
+        let crossed = [std::f64::consts::PI, std::f64::consts::PI];
+        let error = held_inputs(&scenario, crossed).unwrap_err();
+        assert!(
+            matches!(error, PlanningError::NoPathFromHeld { .. }),
+            "{error}"
+        );
+        assert!(error.to_string().contains("the hands keep them"), "{error}");
+    }
 }
