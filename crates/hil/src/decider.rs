@@ -497,6 +497,7 @@ fn first_plan(
     let moving = Pose::new(now.x_dot, now.z_dot, now.phi_dot);
     let started = stream
         .set_goal_position([wanted.goal_pose[0], wanted.goal_pose[1]])
+        .and_then(|()| stream.set_start_position([now.x, now.z]))
         .and_then(|()| stream.set_start_velocity(moving));
     if let Err(e) = started {
         return Err((e.to_string(), Some(Box::new(stream.into_library()))));

@@ -336,15 +336,9 @@ pub fn held_inputs(scenario: &Scenario, held: [f64; 2]) -> Result<PlanInputs, Pl
             contacts: task.start_contacts,
             phi_deg: task.start_phi.to_degrees(),
         })?;
-    Ok(PlanInputs {
-        task,
-        object,
-        partner,
-        config,
-        goal: scenario.goal,
-        orientation_tol: scenario.success.orientation_tol,
-        position_tol: scenario.success.position_tol_m,
-    })
+    Ok(PlanInputs::for_task(
+        scenario, task, object, partner, config,
+    ))
 }
 
 /// All planner inputs for `scenario`: start and goal orientations from its poses, the start
@@ -374,15 +368,30 @@ pub fn inputs_with(
         goal_contacts: None,
     };
     task.start_contacts = choose(&object, &partner, &config, &task)?;
-    Ok(PlanInputs {
-        task,
-        object,
-        partner,
-        config,
-        goal: scenario.goal,
-        orientation_tol: scenario.success.orientation_tol,
-        position_tol: scenario.success.position_tol_m,
-    })
+    Ok(PlanInputs::for_task(
+        scenario, task, object, partner, config,
+    ))
+}
+
+impl PlanInputs {
+    /// The inputs of `task` on `scenario`'s goal and `[success]` tolerances.
+    fn for_task(
+        scenario: &Scenario,
+        task: DyadicTask,
+        object: RigidObject,
+        partner: PartnerModel,
+        config: PlannerConfig,
+    ) -> Self {
+        Self {
+            task,
+            object,
+            partner,
+            config,
+            goal: scenario.goal,
+            orientation_tol: scenario.success.orientation_tol,
+            position_tol: scenario.success.position_tol_m,
+        }
+    }
 }
 
 /// One segment as the run saw it.

@@ -586,6 +586,40 @@ impl SegmentStream {
         Ok(())
     }
 
+    /// Where the last search's path has no transition (the state already in the goal's discrete
+    /// state: a plan made anew 7 cm and 9 deg short of a goal on the grid, or a new goal a few
+    /// degrees from the old) and the state is outside the goal band (eq. 13) in position or
+    /// orientation, adds one Cnt&Cnt segment with the contacts held that carries the object to
+    /// the exact goal. Without it such a plan has no segment. Run when the stream runs out of
+    /// segments, so that a start and a goal position set after the search count; once per
+    /// search.
+    fn carry_to_goal(&mut self) {
+        let search = self.paths.len().saturating_sub(1);
+        let Some(step) = self.paths.last().and_then(|p| p.steps.last()).copied() else {
+            return;
+        };
+        if self.segments.iter().any(|s| s.search == search) {
+            return;
+        }
+        let [gx, gz] = self.goal_position;
+        let pose = self.state.pose;
+        let band = self.config.goal_tolerance;
+        let off = (pose.x - gx).abs() > band.position
+            || (pose.z - gz).abs() > band.position
+            || (pose.phi - self.goal_phi).abs() > band.angle;
+        if off {
+            let at = self.paths[search].steps.len() - 1;
+            self.segments.push(Segment {
+                primitive: Primitive::new(PrimitiveKind::CntCnt, dcm_holm::Hand::Left),
+                from_step: at,
+                to_step: at,
+                goal_phi: self.goal_phi,
+                goal_contacts: [step.left, step.right],
+                search,
+            });
+        }
+    }
+
     /// Where the object is off the grid by more than the goal band's angle (a start or a
     /// replan anywhere) and the path begins with a regrasp, a rotation to the path's first
     /// orientation comes first: the outer level checked the regrasp's one-hand hold there. A
@@ -632,6 +666,32 @@ impl SegmentStream {
         }
         self.state.velocity = velocity;
         self.yielded.velocity = velocity;
+        Ok(())
+    }
+
+    /// Starts the object's CoM at `position` (m, in the plane) instead of the search's centre, so
+    /// that a plan whose outer level checked its reach rules about another point (the goal's, for
+    /// a drifted object) still leaves from the measured position; the nominal translation line
+    /// starts there. Only before the first segment is solved.
+    pub fn set_start_position(&mut self, position: [f64; 2]) -> Result<(), PlannerError> {
+        if self.next > 0 || self.buffered.is_some() {
+            return Err(PlannerError::InvalidInput {
+                what: "start position",
+                reason: "the stream has solved segments already".into(),
+            });
+        }
+        if let Some(bad) = position.iter().find(|v| !v.is_finite()) {
+            return Err(PlannerError::InvalidInput {
+                what: "start position",
+                reason: format!("{bad} is not finite"),
+            });
+        }
+        let [x, z] = position;
+        for state in [&mut self.state, &mut self.yielded] {
+            state.pose.x = x;
+            state.pose.z = z;
+        }
+        self.nominal_origin.1 = position;
         Ok(())
     }
 
@@ -786,6 +846,9 @@ impl SegmentStream {
         loop {
             if let Some(result) = self.buffered.take() {
                 return Ok(Some(self.hand_out(result)));
+            }
+            if self.next == self.segments.len() {
+                self.carry_to_goal();
             }
             let Some(segment) = self.segments.get(self.next).copied() else {
                 return Ok(None);

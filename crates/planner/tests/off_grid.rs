@@ -70,3 +70,41 @@ fn a_start_off_the_grid_turns_to_the_grid_before_its_first_regrasp() {
     );
     assert_eq!(results[0].segment.goal_phi, 0.0);
 }
+
+#[test]
+fn a_stalled_box_in_the_goals_discrete_state_is_carried_to_the_goal_in_one_segment() {
+    // A plan made anew with the box at the goal's orientation but 7 cm below and 4 cm to the
+    // right of its goal position: the path has no transition, and one Cnt&Cnt carries the box
+    // to the goal with the contacts held.
+    let object = paper_box();
+    let partner = carrying_follower(0.0);
+    let config = PlannerConfig::for_object(&object, arm_limits());
+    let task = box_turn(&object, 0.0);
+    let mut stream = plan(&object, &partner, config.clone(), &task).unwrap();
+    let [cx, cz] = config.search.centre;
+    stream.set_start_position([cx - 0.04, cz - 0.07]).unwrap();
+    stream.set_goal_position([cx, cz]).unwrap();
+    assert_eq!(stream.remaining(), 0, "the outer level has nothing to plan");
+    let results: Vec<_> = stream.map(Result::unwrap).collect();
+    assert_eq!(results.len(), 1);
+    let r = &results[0];
+    assert_eq!(r.segment.primitive.kind, PrimitiveKind::CntCnt);
+    check_segment(r, &object, &partner, &config);
+    let (first, last) = (r.plan.knots.first().unwrap(), r.plan.knots.last().unwrap());
+    assert!((first.pose.x - (cx - 0.04)).abs() < 1e-12);
+    assert!((first.pose.z - (cz - 0.07)).abs() < 1e-12);
+    let band = config.goal_tolerance;
+    for miss in [last.pose.x - cx, last.pose.z - cz] {
+        assert!(
+            miss.abs() <= band.position + 1e-7,
+            "ends {miss} m off the goal"
+        );
+    }
+    assert_eq!(
+        [first.left.contact.beta, first.right.contact.beta],
+        [last.left.contact.beta, last.right.contact.beta]
+    );
+    // At the goal itself there is nothing to plan.
+    let at_goal: Vec<_> = plan(&object, &partner, config, &task).unwrap().collect();
+    assert!(at_goal.is_empty());
+}
