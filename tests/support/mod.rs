@@ -46,18 +46,13 @@ pose = [0.0, 1.13, {goal_deg:?}]
 pub fn object_state(t_s: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
     ObjectState {
         utime: (t_s * 1e6).round() as i64,
-        x: pose[0],
-        z: pose[1],
-        phi: pose[2],
-        x_dot: velocity[0],
-        z_dot: velocity[1],
-        phi_dot: velocity[2],
-        position: [1.36, pose[0], pose[1]],
-        quaternion: [(0.5 * pose[2]).cos(), (0.5 * pose[2]).sin(), 0.0, 0.0],
+        position: [1.36, 0.0, 0.0],
         contact_count: [0; 2],
         contact_force: [[0.0; 2]; 2],
         contact_point: [[pose[0], pose[1]]; 2],
+        ..ObjectState::default()
     }
+    .with_planar(pose, velocity)
 }
 
 /// A udpm URL on loopback whose port no other test uses: below the kernel's ephemeral range

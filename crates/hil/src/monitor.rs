@@ -749,14 +749,9 @@ mod tests {
     fn state(t: f64, pose: [f64; 3], velocity: [f64; 3]) -> ObjectState {
         ObjectState {
             utime: (t * 1e6).round() as i64,
-            x: pose[0],
-            z: pose[1],
-            phi: pose[2],
-            x_dot: velocity[0],
-            z_dot: velocity[1],
-            phi_dot: velocity[2],
             ..ObjectState::default()
         }
+        .with_planar(pose, velocity)
     }
 
     /// A plan taking over at 1 s: the box held at the start for 2 s, the left hand swinging from

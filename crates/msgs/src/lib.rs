@@ -24,6 +24,26 @@ pub mod types {
 
 pub use types::*;
 
+impl ObjectState {
+    /// This state with the planar `pose` `[x (m), z (m), phi (rad)]` and `velocity` written into
+    /// its planar fields and into its 3D pose: the centre at world `(position[0], x, z)` (the
+    /// task plane keeps the world x it has), turned about world +x by `phi`.
+    pub fn with_planar(self, pose: [f64; 3], velocity: [f64; 3]) -> Self {
+        let (s, c) = (0.5 * pose[2]).sin_cos();
+        Self {
+            x: pose[0],
+            z: pose[1],
+            phi: pose[2],
+            x_dot: velocity[0],
+            z_dot: velocity[1],
+            phi_dot: velocity[2],
+            position: [self.position[0], pose[0], pose[1]],
+            quaternion: [c, s, 0.0, 0.0],
+            ..self
+        }
+    }
+}
+
 /// A message type generated from a `.lcm` file: its fields' encoding ([`codec::Codec`]) and
 /// the constants lcm-gen derives from its definition. On the wire a message is its
 /// [`LcmType::FINGERPRINT`] (8 bytes, big-endian) followed by its fields ([`encode`],
@@ -231,6 +251,24 @@ pub const CHANNELS: [ChannelInfo; 12] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_planar_pose_is_written_into_the_3d_pose_about_world_x() {
+        let before = ObjectState {
+            position: [1.36, 9.0, 9.0],
+            contact_count: [2, 1],
+            ..ObjectState::default()
+        };
+        let s = before.with_planar([0.1, 1.2, std::f64::consts::FRAC_PI_2], [0.3, 0.4, 0.5]);
+        assert_eq!((s.x, s.z, s.phi_dot), (0.1, 1.2, 0.5));
+        assert_eq!(s.position, [1.36, 0.1, 1.2]);
+        // A quarter turn about +x: (cos 45 deg, sin 45 deg, 0, 0).
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        for (q, e) in s.quaternion.iter().zip([h, h, 0.0, 0.0]) {
+            assert!((q - e).abs() < 1e-15, "{:?}", s.quaternion);
+        }
+        assert_eq!(s.contact_count, [2, 1], "the rest is kept");
+    }
 
     #[test]
     fn channels_lists_every_well_known_channel_once() {

@@ -436,19 +436,7 @@ impl Sensors {
             Some(before) => std::array::from_fn(|i| (pose[i] - before[i]) / self.period_s),
             None => [seen.x_dot, seen.z_dot, seen.phi_dot],
         };
-        let (s, c) = (0.5 * pose[2]).sin_cos();
-        ObjectState {
-            utime: truth.utime,
-            x: pose[0],
-            z: pose[1],
-            phi: pose[2],
-            x_dot: velocity[0],
-            z_dot: velocity[1],
-            phi_dot: velocity[2],
-            position: [seen.position[0], pose[0], pose[1]],
-            quaternion: [c, s, 0.0, 0.0],
-            ..truth.clone()
-        }
+        truth.clone().with_planar(pose, velocity)
     }
 }
 
