@@ -390,8 +390,7 @@ impl<'a> Decider<'a> {
             let planned = planned.and_then(|mut plan| match plan.stream.next() {
                 Some(first) => Ok((plan, first)),
                 None => Err((
-                    "the plan has no segment (the object is in the goal's discrete state)"
-                        .to_owned(),
+                    "the plan has no segment (the object is at its goal)".to_owned(),
                     Some(Box::new(plan.stream.into_library())),
                 )),
             });

@@ -64,8 +64,9 @@ pub enum PlanningError {
         "no path from the held contacts {contacts:?} at {phi_deg:.1} deg (the hands keep them)"
     )]
     NoPathFromHeld { contacts: [usize; 2], phi_deg: f64 },
-    /// The planner returned no segment (start and goal are the same state).
-    #[error("the plan has no segment: start and goal are the same discrete state")]
+    /// The planner returned no segment (the start is at the goal: a start off it within the
+    /// goal's discrete state gets a segment that carries it there).
+    #[error("the plan has no segment: the start is at the goal")]
     Empty,
 }
 
