@@ -137,6 +137,11 @@ fn a_run_to_its_time_limit_reports_and_leaves_no_process() {
         assert_eq!(r["nodes"][node]["stop_reason"], r["ended"], "{node}: {r}");
         assert_eq!(r["nodes"][node]["rejected"], 0, "{node}: {r}");
     }
+    // The planner solved on dcm-kkt, as a build's own binaries do, and said so.
+    let kkt = r["nodes"]["planner"]["kkt_solver"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(kkt.starts_with("dcm-kkt ("), "{r}");
     // Lockstep: one wrench and one command for every tick the simulator ran (the last tick's
     // may come after the stop).
     let sim = &r["nodes"]["sim"];

@@ -164,6 +164,8 @@ pub struct PlannerCounts {
     pub estimates: u64,
     pub rejected: u64,
     pub stop_reason: String,
+    /// The solver of the inner level's KKT systems ([`dcm_nlp::kkt_solver_description`]).
+    pub kkt_solver: String,
 }
 
 /// The plan being handed out.

@@ -34,7 +34,7 @@ mod trampolines;
 pub use error::{EvalError, NlpError};
 pub use hs071::Hs071;
 pub use ipopt::IpoptSolver;
-pub use linear_solver::{KKT_LIBRARY_VARIABLE, LinearSolver, kkt_library};
+pub use linear_solver::{KKT_LIBRARY_VARIABLE, LinearSolver, kkt_library, kkt_solver_description};
 pub use options::{HessianMode, IpoptOptions, OptionValue};
 pub use problem::{SparseNlp, SparsityPattern};
 pub use snapshot::max_violation;

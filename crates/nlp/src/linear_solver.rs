@@ -38,6 +38,17 @@ pub fn kkt_library() -> Result<&'static Path, &'static str> {
         .map_err(String::as_str)
 }
 
+/// Which solver factorizes the KKT systems of IPOPT's small problems in this process, in words
+/// for a log: `dcm-kkt (PATH)`, or `MUMPS, because dcm-kkt is unavailable: REASON`. A binary
+/// copied away from its build directory finds no `dcm-kkt` and runs several times slower on
+/// MUMPS, which this line shows.
+pub fn kkt_solver_description() -> String {
+    match kkt_library() {
+        Ok(path) => format!("dcm-kkt ({})", path.display()),
+        Err(reason) => format!("MUMPS, because dcm-kkt is unavailable: {reason}"),
+    }
+}
+
 /// IPOPT's `linear_solver` for a problem with `n` variables and `m` constraints, whose KKT
 /// system has at most `n + 2 m` rows (x, the inequality slacks and both multiplier blocks),
 /// and for `pardiso` the `pardisolib` file.

@@ -437,10 +437,7 @@ fn print_report(
 /// Which solver factorizes IPOPT's KKT systems, on stderr so that `--json` output stays one
 /// document: without dcm-kkt every solve falls back to MUMPS, several times slower here.
 fn report_kkt_solver() {
-    match dcm_nlp::kkt_library() {
-        Ok(path) => eprintln!("KKT systems: dcm-kkt ({})", path.display()),
-        Err(reason) => eprintln!("KKT systems: MUMPS, because dcm-kkt is unavailable: {reason}"),
-    }
+    eprintln!("KKT systems: {}", dcm_nlp::kkt_solver_description());
 }
 
 fn replan(json: bool) -> Result<(), Box<dyn std::error::Error>> {

@@ -45,7 +45,8 @@ pub enum PlannerNodeError {
 /// that does not depend on how fast the planner keeps up; with the measured latency it decides
 /// on the newest state it has heard. Every state, decided on or not, goes to the estimator,
 /// which takes the robot's wrench on the object from `wrench`; with [`IntentSource::Estimated`]
-/// the oracle's intents are not taken.
+/// the oracle's intents are not taken. It names the inner level's KKT solver on stderr and in
+/// its counts.
 pub fn run(
     lcm: &mut Transport,
     scenario: &Scenario,
@@ -74,6 +75,9 @@ pub fn run(
     let acknowledge = timing.latency != Latency::Measured;
     let mut heartbeat = Heartbeat::new(lcm, idle)?;
     let mut decider = Decider::new(scenario, timing);
+    let kkt_solver = dcm_nlp::kkt_solver_description();
+    eprintln!("planner: KKT systems: {kkt_solver}");
+    decider.counts_mut().kkt_solver = kkt_solver;
     loop {
         let rejected = &mut decider.counts_mut().rejected;
         match heartbeat.turn(lcm, Duration::from_millis(10), rejected)? {
