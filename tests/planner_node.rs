@@ -368,6 +368,74 @@ fn an_object_that_leaves_the_plan_is_planned_for_anew_from_where_it_is() {
 }
 
 #[test]
+fn a_hand_that_loses_its_contact_is_planned_for_anew() {
+    let Run {
+        _dir,
+        mut node,
+        mut lcm,
+        plans,
+        events,
+    } = start_planning_with(&["--grasp-s", "0", "--replan-lost-s", "0.2"]);
+    // The object follows the plan with both hands on it for a second, then the left hand's
+    // contacts are gone while the pose stays on the plan: a slip, not a deviation.
+    let touching = |t: f64, plans: &[DcmPlan], left: i32| {
+        let mut state = support::object_state(t, planned_pose(plans, t), [0.0; 3]);
+        state.contact_count = [left, 3];
+        state
+    };
+    let step = 0.05;
+    let mut t = 0.0;
+    while t < 1.0 {
+        t += step;
+        let state = touching(t, &plans.borrow(), 3);
+        lcm.publish(OBJECT_MEASURED, &state).unwrap();
+        lcm.handle_timeout(Duration::from_millis(20)).unwrap();
+    }
+    let left_holds = |plans: &[DcmPlan], t: f64| {
+        plans.iter().filter(|s| s.plan_id == 0).any(|s| {
+            let at = t - s.takeover_utime as f64 * 1e-6;
+            s.knots
+                .windows(2)
+                .any(|k| k[0].t <= at && at <= k[1].t && k[0].phase[0] == 0 && k[1].phase[0] == 0)
+        })
+    };
+    assert!(
+        left_holds(&plans.borrow(), 1.0) && left_holds(&plans.borrow(), 1.4),
+        "the test needs the left hand in contact from 1.0 s to 1.4 s"
+    );
+    assert!(
+        events.borrow().iter().all(|e| e.kind == "plan"),
+        "no replan while both hands touch: {:?}",
+        events.borrow()
+    );
+    let lost_at = t;
+    while t < lost_at + 0.4 && !events.borrow().iter().any(|e| e.kind == "replan") {
+        t += step;
+        let state = touching(t, &plans.borrow(), 0);
+        lcm.publish(OBJECT_MEASURED, &state).unwrap();
+        lcm.handle_timeout(Duration::from_millis(50)).unwrap();
+    }
+    lcm.handle_until(Duration::from_secs(10), || {
+        events.borrow().iter().any(|e| e.kind == "replan")
+    })
+    .unwrap();
+    let replan = events.borrow().iter().find(|e| e.kind == "replan").cloned();
+    let replan = replan.expect("a replan when the left hand lost its contact");
+    assert!(
+        replan.message.contains("the left hand lost its contact"),
+        "{replan:?}"
+    );
+    // Not before the contact had been gone for 0.2 s.
+    assert!(
+        replan.utime as f64 * 1e-6 >= lost_at + 0.2 - 1e-9,
+        "{replan:?} (lost after {lost_at} s)"
+    );
+    support::stop(&lcm, (t * 1e6) as i64);
+    let counts = node.counts_within(Duration::from_secs(5));
+    assert_eq!(counts["plans"], 2, "{counts}");
+}
+
+#[test]
 fn a_plan_with_no_segment_is_reported_failed_so_the_simulator_does_not_wait_for_it() {
     let mut run = start_node(&["--latency", "fixed:40"]);
     // The object is already at the goal: the outer level has nothing to plan.

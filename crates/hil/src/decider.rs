@@ -10,8 +10,10 @@
 //! intent that differs from the one planned for, it replans from the end of the segments handed
 //! out (their last knot is the state the robot will be in when the new plan takes over) under
 //! the next plan id. When the measured object is farther from the plan handed out than the
-//! deviation bounds ([`Timing::deviation`]), or a plan has ended with the object outside the
-//! scenario's `[success]` tolerances of its goal, it plans anew from the measured pose and
+//! deviation bounds ([`Timing::deviation`]), when a hand the plan has in contact has touched the
+//! object in that contact phase and then not for [`Timing::lost_contact`] (a slip; off unless
+//! asked for), or when a plan has ended with the object outside the scenario's `[success]`
+//! tolerances of its goal, it plans anew from the measured pose and
 //! velocity, with the hands' start contacts where the plan has them and no others
 //! ([`held_inputs`]).
 //! Each plan and replan, with its cause and timings, goes on `HIL_EVENT`; so does a plan that
@@ -30,7 +32,7 @@
 
 use std::time::{Duration, Instant};
 
-use dcm_model::{Knot, PartnerModel, Phase, Plan, Pose};
+use dcm_model::{Hand, Knot, PartnerModel, Phase, Plan, Pose};
 use dcm_msgs::{DcmPlan, DcmPlanKnot, HilEvent, ObjectState, PartnerIntent};
 use dcm_planner::{PrimitiveLibrary, SegmentResult, SegmentStatus, SegmentStream};
 use dcm_scenario::{AxisGains, PartnerSpec, PlanarPose, Scenario};
@@ -147,6 +149,12 @@ pub struct Timing {
     pub grasp: Duration,
     /// How far the measured object may leave the plan before it is planned anew: (m, rad).
     pub deviation: (f64, f64),
+    /// How long a hand the plan has in contact may be measured off the object, after it touched
+    /// it in that contact phase, before the contact counts as lost and the object is planned
+    /// for anew (simulated time); `None`: a lost contact is no cause. A plan made anew keeps the
+    /// hands' contacts, so on the shipped scenarios this only adds replans
+    /// (`docs/tuning.md`, plans made anew), and it is off by default.
+    pub lost_contact: Option<Duration>,
 }
 
 /// How long a plan runs before the object's distance from it can cause a replan (s of
@@ -186,6 +194,9 @@ struct Current {
     planning: Duration,
     /// The knots handed out, in plan time.
     handed: Plan,
+    /// Per hand `[left, right]`: when it was last measured touching the object in the contact
+    /// phase the plan has it in (µs of simulated time); `None` in a swing and before it touched.
+    touched_at: [Option<i64>; 2],
 }
 
 impl Current {
@@ -221,6 +232,43 @@ impl Current {
                 "the plan ended {position:.3} m and {:.1} deg from the goal",
                 angle.to_degrees()
             )
+        })
+    }
+
+    /// Notes which hands `now` measures touching the object in the contact phase the plan has
+    /// them in at `now`'s time (a swing forgets the last touch).
+    fn observe_contacts(&mut self, now: &ObjectState) {
+        let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
+        if t < 0.0 || self.handed.knots.is_empty() {
+            return;
+        }
+        let knot = self.handed.knots[self.handed.knot_index_at(t)];
+        for (h, end) in [knot.left, knot.right].into_iter().enumerate() {
+            if end.phase != Phase::Contact {
+                self.touched_at[h] = None;
+            } else if now.contact_count[h] > 0 {
+                self.touched_at[h] = Some(now.utime);
+            }
+        }
+    }
+
+    /// The hand that has not touched the object for `after` since it last did in the contact
+    /// phase the plan has it in, once the plan has run [`DEVIATION_GRACE_S`]: the replan's cause
+    /// (a slip).
+    fn lost_contact(&self, now: &ObjectState, after: Duration) -> Option<String> {
+        let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
+        if t < DEVIATION_GRACE_S {
+            return None;
+        }
+        Hand::BOTH.into_iter().find_map(|hand| {
+            let h = hand.index();
+            let off_s = (now.utime - self.touched_at[h]?) as f64 * 1e-6;
+            (now.contact_count[h] == 0 && off_s >= after.as_secs_f64()).then(|| {
+                format!(
+                    "the {} hand lost its contact {off_s:.2} s ago (slip)",
+                    hand.name()
+                )
+            })
         })
     }
 
@@ -338,8 +386,13 @@ impl<'a> Decider<'a> {
                 self.scenario.success.position_tol_m,
                 self.scenario.success.orientation_tol,
             );
-            self.current.as_ref().and_then(|c| {
+            self.current.as_mut().and_then(|c| {
+                c.observe_contacts(now);
                 c.deviation(now, self.timing.deviation)
+                    .or_else(|| {
+                        let after = self.timing.lost_contact?;
+                        c.lost_contact(now, after)
+                    })
                     .or_else(|| c.ended_off_goal(now, goal_tolerance))
             })
         };
@@ -519,6 +572,7 @@ fn first_plan(
             object: inputs.object.description().clone(),
             knots: Vec::new(),
         },
+        touched_at: [None; 2],
     })
 }
 
@@ -563,6 +617,7 @@ fn replan(
             object: previous.handed.object,
             knots: Vec::new(),
         },
+        touched_at: [None; 2],
     })
 }
 

@@ -502,6 +502,7 @@ mod tests {
             latency: Latency::Measured,
             grasp: std::time::Duration::ZERO,
             deviation: (0.1, 0.2),
+            lost_contact: None,
         };
         assert!(matches!(
             replan(

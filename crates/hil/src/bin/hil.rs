@@ -22,7 +22,8 @@
 //! messages played per channel; exits 1 when the log is corrupt (after playing what came before).
 //!
 //! `hil replay FILE --replan --scenario SCENARIO.toml --latency fixed:MS|zero [--grasp-s S]
-//! [--horizon-s S] [--replan-off-m M] [--replan-off-deg D] [--intent oracle|estimated]
+//! [--horizon-s S] [--replan-off-m M] [--replan-off-deg D] [--replan-lost-s S]
+//! [--intent oracle|estimated]
 //! [--wrench wrists|contacts]`: instead of playing the log, re-run the planner on its object
 //! and robot states and intents in their recorded order, with the run's scenario, planner
 //! timing and intent and wrench sources, and compare its plans with the recorded `DCM_PLAN` (see
@@ -253,6 +254,10 @@ enum Node {
         /// The same in orientation (deg).
         #[arg(long, default_value_t = dcm_hil::nodes::planner::DEVIATION_DEG)]
         replan_off_deg: f64,
+        /// Plan anew when a hand the plan has in contact, after it touched the object, has not
+        /// for this long (s of simulated time; a slip). Off when not given.
+        #[arg(long)]
+        replan_lost_s: Option<f64>,
         /// Plan for the oracle's PARTNER_INTENT or for the estimate (PARTNER_ESTIMATE).
         #[arg(long, value_enum, default_value_t = dcm_hil::nodes::planner::IntentSource::Oracle)]
         intent: dcm_hil::nodes::planner::IntentSource,
@@ -303,6 +308,9 @@ struct ReplanTiming {
     /// With --replan: the planner's deviation bound in orientation (deg).
     #[arg(long, requires = "replan", default_value_t = dcm_hil::nodes::planner::DEVIATION_DEG)]
     replan_off_deg: f64,
+    /// With --replan: the planner's time after which a lost contact is a replan's cause (s).
+    #[arg(long, requires = "replan")]
+    replan_lost_s: Option<f64>,
     /// With --replan: the partner intent the run's planner planned for (oracle or estimated).
     #[arg(
         long,
@@ -457,6 +465,7 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
             grasp_s,
             replan_off_m,
             replan_off_deg,
+            replan_lost_s,
             intent,
             wrench,
             ..
@@ -466,6 +475,9 @@ fn run_node(node: &Node) -> anyhow::Result<bool> {
                 latency: *latency,
                 grasp: seconds("--grasp-s", *grasp_s)?,
                 deviation: (*replan_off_m, replan_off_deg.to_radians()),
+                lost_contact: replan_lost_s
+                    .map(|s| seconds("--replan-lost-s", s))
+                    .transpose()?,
             };
             let counts = nodes::planner::run(&mut lcm, &scenario, timing, (*intent, *wrench), idle)
                 .context("planner node")?;
@@ -768,6 +780,10 @@ fn replan_log(file: &Path, scenario: Option<&Path>, timing: &ReplanTiming) -> an
         latency,
         grasp: seconds("--grasp-s", timing.grasp_s)?,
         deviation: (timing.replan_off_m, timing.replan_off_deg.to_radians()),
+        lost_contact: timing
+            .replan_lost_s
+            .map(|s| seconds("--replan-lost-s", s))
+            .transpose()?,
     };
     let scenario = dcm_scenario::Scenario::from_file(scenario_path)?;
     let recorded = read_log(file)?;
