@@ -533,25 +533,29 @@ fn own_url() -> Result<String, RunError> {
     Ok(format!("udpm://239.255.76.67:{port}?ttl=0"))
 }
 
-/// Queues every message of `channel`.
+/// Queues every message of `channel`, with liblcm keeping as many undispatched ones as for the
+/// recorder ([`crate::recorder::QUEUE_CAPACITY`]): the report and the trace lose none while the
+/// orchestrator is descheduled.
 fn queue<M: LcmType + 'static>(
     lcm: &mut Transport,
     channel: Channel<M>,
 ) -> Result<Rc<RefCell<VecDeque<M>>>, TransportError> {
     let inbox: Rc<RefCell<VecDeque<M>>> = Rc::default();
     let sink = Rc::clone(&inbox);
-    lcm.subscribe(channel, move |m: M| sink.borrow_mut().push_back(m))?;
+    let id = lcm.subscribe(channel, move |m: M| sink.borrow_mut().push_back(m))?;
+    lcm.set_queue_capacity(id, crate::recorder::QUEUE_CAPACITY)?;
     Ok(inbox)
 }
 
-/// Counts the messages of `channel`.
+/// Counts the messages of `channel` (liblcm's queue as in [`queue`]).
 fn count<M: LcmType + 'static>(
     lcm: &mut Transport,
     channel: Channel<M>,
 ) -> Result<Rc<RefCell<u64>>, TransportError> {
     let n: Rc<RefCell<u64>> = Rc::default();
     let sink = Rc::clone(&n);
-    lcm.subscribe(channel, move |_: M| *sink.borrow_mut() += 1)?;
+    let id = lcm.subscribe(channel, move |_: M| *sink.borrow_mut() += 1)?;
+    lcm.set_queue_capacity(id, crate::recorder::QUEUE_CAPACITY)?;
     Ok(n)
 }
 

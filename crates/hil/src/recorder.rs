@@ -3,7 +3,9 @@
 //! liblcm's receive time, in the order the transport dispatched them.
 //!
 //! The contract: every message the transport dispatches while the recorder is subscribed is
-//! written, none dropped; the first write error stops the recording and is kept, for
+//! written, none dropped; liblcm keeps up to [`QUEUE_CAPACITY`] messages heard and not yet
+//! dispatched (its default, 30 over all channels, is three control ticks of a run, which a
+//! loaded machine's scheduler can outlast, and liblcm drops what comes then); the first write error stops the recording and is kept, for
 //! [`Recorder::failed`] and [`Recorder::finish`]; [`Recorder::finish`] unsubscribes, writes out
 //! the buffer and syncs the file, so that a caller who calls it on every way out of a run (an
 //! interrupt or a fault included) loses nothing that was heard.
@@ -18,6 +20,10 @@ use std::rc::Rc;
 use dcm_msgs::{Received, SubscriptionId, Transport, TransportError};
 
 use crate::lcm_log::{LogError, LogWriter};
+
+/// How many messages liblcm keeps for the recorder between two dispatches (its receive
+/// buffer, about 1 MB, bounds them further).
+pub const QUEUE_CAPACITY: u32 = 10_000;
 
 /// The recorder could not start or write.
 #[derive(Debug, thiserror::Error)]
@@ -77,6 +83,7 @@ impl Recorder {
                 Err(e) => *error = Some(e),
             }
         })?;
+        lcm.set_queue_capacity(subscription, QUEUE_CAPACITY)?;
         Ok(Self {
             path: path.to_owned(),
             state,
@@ -111,5 +118,36 @@ impl Recorder {
             return Err(wrap(LogError::Io(e)));
         }
         Ok(std::mem::take(&mut state.counts))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dcm_msgs::{OBJECT_STATE, ObjectState};
+    use std::time::Duration;
+
+    #[test]
+    fn a_burst_heard_before_the_recorder_is_handled_is_recorded_whole() {
+        // liblcm's udpm applies queue capacities; a port of this test's own.
+        let mut lcm = Transport::open("udpm://239.255.76.67:7674?ttl=0").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let recorder = Recorder::start(&mut lcm, &dir.path().join("burst.lcm")).unwrap();
+        // 500 messages, far over liblcm's default of 30, before the first dispatch; in bursts
+        // of 25 that the kernel's socket buffer holds until liblcm's thread takes them.
+        for utime in 0..500 {
+            let state = ObjectState {
+                utime,
+                ..ObjectState::default()
+            };
+            lcm.publish(OBJECT_STATE, &state).unwrap();
+            if utime % 25 == 24 {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        while lcm.handle_timeout(Duration::from_millis(50)).unwrap() {}
+        let counts = recorder.finish(&mut lcm).unwrap();
+        assert_eq!(counts.get("OBJECT_STATE"), Some(&500), "{counts:?}");
     }
 }

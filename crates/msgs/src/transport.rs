@@ -62,6 +62,10 @@ mod ffi {
             user: *mut c_void,
         ) -> *mut SubscriptionT;
         pub fn lcm_unsubscribe(lcm: *mut LcmT, sub: *mut SubscriptionT) -> c_int;
+        pub fn lcm_subscription_set_queue_capacity(
+            sub: *mut SubscriptionT,
+            num_messages: c_int,
+        ) -> c_int;
         pub fn lcm_handle_timeout(lcm: *mut LcmT, timeout_ms: c_int) -> c_int;
     }
 }
@@ -345,6 +349,27 @@ impl Transport {
             _handler: handler_box,
         });
         Ok(id)
+    }
+
+    /// Lets liblcm keep up to `messages` received and not yet dispatched messages for the
+    /// subscription `id` (liblcm's default is 30, counted over every channel the subscription
+    /// matches); what arrives while the queue is full is dropped by liblcm before any handler
+    /// sees it. A subscription to many channels that is handled only now and then, as a
+    /// recorder's, needs more. `messages` is at least 1 (liblcm's "no limit" is not offered).
+    pub fn set_queue_capacity(
+        &mut self,
+        id: SubscriptionId,
+        messages: u32,
+    ) -> Result<(), TransportError> {
+        let sub = self
+            .subscriptions
+            .iter()
+            .find(|s| s.id == id)
+            .ok_or(TransportError::UnknownSubscription(id))?;
+        let capacity = c_int::try_from(messages.max(1)).unwrap_or(c_int::MAX);
+        // SAFETY: `sub.raw` was returned by `lcm_subscribe` on this instance and not yet removed.
+        unsafe { ffi::lcm_subscription_set_queue_capacity(sub.raw.as_ptr(), capacity) };
+        Ok(())
     }
 
     /// Removes a subscription; its handler is dropped.

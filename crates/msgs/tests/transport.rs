@@ -128,6 +128,54 @@ fn a_raw_subscription_hears_every_matching_channel_undecoded() {
 }
 
 #[test]
+fn a_subscription_keeps_as_many_undispatched_messages_as_its_queue_capacity() {
+    // liblcm's udpm applies the capacity (its memq does not).
+    let heard = |capacity: Option<u32>| {
+        let url = "udpm://239.255.76.67:7673?ttl=0";
+        let mut lcm = Transport::open(url).expect("udpm opens (is there a multicast route?)");
+        let count = Rc::new(RefCell::new(0_usize));
+        let sink = Rc::clone(&count);
+        let id = lcm
+            .subscribe_raw("OBJECT_STATE|HIL_STOP", move |_| *sink.borrow_mut() += 1)
+            .expect("subscribes");
+        if let Some(capacity) = capacity {
+            lcm.set_queue_capacity(id, capacity)
+                .expect("sets the capacity");
+        }
+        // 200 messages on two channels before the first is dispatched, in bursts of 20 that
+        // the kernel's socket buffer holds until liblcm's thread takes them.
+        for k in 0..100 {
+            if k % 10 == 9 {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            let mut state = support::sample_object_state();
+            state.utime += k;
+            lcm.publish(OBJECT_STATE, &state).expect("publishes");
+            lcm.publish(HIL_STOP, &support::sample_hil_stop())
+                .expect("publishes");
+        }
+        // liblcm's receive thread queues what it can before anything is dispatched.
+        std::thread::sleep(Duration::from_millis(300));
+        while lcm
+            .handle_timeout(Duration::from_millis(50))
+            .expect("handles")
+        {}
+        count.take()
+    };
+    // liblcm's default of 30 (it keeps one more) drops most of them; 500 keeps all.
+    let default = heard(None);
+    assert!((30..=31).contains(&default), "{default} heard");
+    assert_eq!(heard(Some(500)), 200);
+    let mut lcm = Transport::open("memq://").expect("memq opens");
+    let id = lcm.subscribe_raw(".*", |_| {}).expect("subscribes");
+    lcm.unsubscribe(id).expect("unsubscribes");
+    assert!(matches!(
+        lcm.set_queue_capacity(id, 10),
+        Err(TransportError::UnknownSubscription(_))
+    ));
+}
+
+#[test]
 fn a_panicking_handler_panics_in_the_caller() {
     let mut lcm = Transport::open("memq://").expect("memq opens");
     lcm.subscribe(HIL_STOP, |_: HilStop| panic!("handler says no"))
