@@ -83,6 +83,31 @@ fn a_bad_scenario_exits_with_one_line_before_any_process_starts() {
 }
 
 #[test]
+fn the_planner_estimates_every_state_while_it_plans_with_the_measured_latency() {
+    // With the measured latency the simulator runs on while a plan is solved; every state it
+    // sends meanwhile still goes to the estimator (liblcm would keep only 30 of them).
+    let dir = tempfile::tempdir().unwrap();
+    let path = shipped_in("box_90deg", dir.path(), "measured_estimates", 6.0);
+    let out = dir.path().join("out");
+    let output = hil(&[path.as_os_str(), "--out".as_ref(), out.as_os_str()])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2), "{output:?}");
+    let r = report(&out);
+    assert_eq!(r["latency"], "measured", "{r}");
+    assert!(
+        r["nodes"]["planner"]["segments"].as_u64().unwrap() >= 2,
+        "{r}"
+    );
+    let ticks = r["nodes"]["sim"]["ticks"].as_u64().unwrap();
+    let estimates = r["nodes"]["planner"]["estimates"].as_u64().unwrap();
+    assert!(
+        ticks - estimates <= 1,
+        "{estimates} estimates of {ticks} states: {r}"
+    );
+}
+
+#[test]
 fn a_run_to_its_time_limit_reports_and_leaves_no_process() {
     let dir = tempfile::tempdir().unwrap();
     // The box between the palms on its side faces (box_90deg's start contacts are under it, at

@@ -533,9 +533,8 @@ fn own_url() -> Result<String, RunError> {
     Ok(format!("udpm://239.255.76.67:{port}?ttl=0"))
 }
 
-/// Queues every message of `channel`, with liblcm keeping as many undispatched ones as for the
-/// recorder ([`crate::recorder::QUEUE_CAPACITY`]): the report and the trace lose none while the
-/// orchestrator is descheduled.
+/// Queues every message of `channel`, with liblcm keeping [`dcm_msgs::DEEP_QUEUE`] undispatched
+/// ones: the report and the trace lose none while the orchestrator is descheduled.
 fn queue<M: LcmType + 'static>(
     lcm: &mut Transport,
     channel: Channel<M>,
@@ -543,7 +542,7 @@ fn queue<M: LcmType + 'static>(
     let inbox: Rc<RefCell<VecDeque<M>>> = Rc::default();
     let sink = Rc::clone(&inbox);
     let id = lcm.subscribe(channel, move |m: M| sink.borrow_mut().push_back(m))?;
-    lcm.set_queue_capacity(id, crate::recorder::QUEUE_CAPACITY)?;
+    lcm.set_queue_capacity(id, dcm_msgs::DEEP_QUEUE)?;
     Ok(inbox)
 }
 
@@ -555,7 +554,7 @@ fn count<M: LcmType + 'static>(
     let n: Rc<RefCell<u64>> = Rc::default();
     let sink = Rc::clone(&n);
     let id = lcm.subscribe(channel, move |_: M| *sink.borrow_mut() += 1)?;
-    lcm.set_queue_capacity(id, crate::recorder::QUEUE_CAPACITY)?;
+    lcm.set_queue_capacity(id, dcm_msgs::DEEP_QUEUE)?;
     Ok(n)
 }
 

@@ -3,9 +3,9 @@
 //! liblcm's receive time, in the order the transport dispatched them.
 //!
 //! The contract: every message the transport dispatches while the recorder is subscribed is
-//! written, none dropped; liblcm keeps up to [`QUEUE_CAPACITY`] messages heard and not yet
-//! dispatched (its default, 30 over all channels, is three control ticks of a run, which a
-//! loaded machine's scheduler can outlast, and liblcm drops what comes then); the first write error stops the recording and is kept, for
+//! written, none dropped; liblcm keeps up to [`dcm_msgs::DEEP_QUEUE`] messages heard and not
+//! yet dispatched for it (its default, 30 over all channels, is three control ticks of a run,
+//! which a loaded machine's scheduler can outlast, and liblcm drops what comes then); the first write error stops the recording and is kept, for
 //! [`Recorder::failed`] and [`Recorder::finish`]; [`Recorder::finish`] unsubscribes, writes out
 //! the buffer and syncs the file, so that a caller who calls it on every way out of a run (an
 //! interrupt or a fault included) loses nothing that was heard.
@@ -20,10 +20,6 @@ use std::rc::Rc;
 use dcm_msgs::{Received, SubscriptionId, Transport, TransportError};
 
 use crate::lcm_log::{LogError, LogWriter};
-
-/// How many messages liblcm keeps for the recorder between two dispatches (its receive
-/// buffer, about 1 MB, bounds them further).
-pub const QUEUE_CAPACITY: u32 = 10_000;
 
 /// The recorder could not start or write.
 #[derive(Debug, thiserror::Error)]
@@ -83,7 +79,7 @@ impl Recorder {
                 Err(e) => *error = Some(e),
             }
         })?;
-        lcm.set_queue_capacity(subscription, QUEUE_CAPACITY)?;
+        lcm.set_queue_capacity(subscription, dcm_msgs::DEEP_QUEUE)?;
         Ok(Self {
             path: path.to_owned(),
             state,

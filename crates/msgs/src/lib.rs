@@ -15,7 +15,7 @@ pub mod transport;
 use std::io;
 use std::marker::PhantomData;
 
-pub use transport::{Received, SubscriptionId, Transport, TransportError};
+pub use transport::{DEEP_QUEUE, Received, SubscriptionId, Transport, TransportError};
 
 /// The message types generated from `lcm/*.lcm`.
 pub mod types {

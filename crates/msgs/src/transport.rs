@@ -70,6 +70,13 @@ mod ffi {
     }
 }
 
+/// How many heard and not yet dispatched messages a subscription that must lose none keeps
+/// ([`Transport::set_queue_capacity`]): a recorder's, or a node's that takes every state
+/// while it may be busy for a while (a planner solving). liblcm's own default is 30, three
+/// control ticks of a run over all its channels; its receive buffer, about 1 MB, bounds the
+/// queue further.
+pub const DEEP_QUEUE: u32 = 10_000;
+
 /// Failures of the transport.
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {

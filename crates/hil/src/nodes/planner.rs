@@ -10,9 +10,9 @@ use std::rc::Rc;
 use std::time::Duration;
 
 use dcm_msgs::{
-    DCM_PLAN, DcmPlan, HIL_EVENT, HilEvent, OBJECT_MEASURED, ObjectState, PARTNER_ESTIMATE,
-    PARTNER_INTENT, PLANNER_STATUS, PartnerIntent, PlannerStatus, ROBOT_STATE, RobotState,
-    Transport, TransportError,
+    DCM_PLAN, DEEP_QUEUE, DcmPlan, HIL_EVENT, HilEvent, OBJECT_MEASURED, ObjectState,
+    PARTNER_ESTIMATE, PARTNER_INTENT, PLANNER_STATUS, PartnerIntent, PlannerStatus, ROBOT_STATE,
+    RobotState, Transport, TransportError,
 };
 use dcm_scenario::Scenario;
 
@@ -57,19 +57,23 @@ pub fn run(
     let mut feed =
         IntentFeed::new(scenario, source, wrench).map_err(PlannerNodeError::Estimator)?;
     let heard: Rc<RefCell<VecDeque<PlannerInput>>> = Rc::default();
+    // liblcm keeps every state heard while a plan is being solved, for the estimator.
     let sink = Rc::clone(&heard);
-    lcm.subscribe(OBJECT_MEASURED, move |m: ObjectState| {
+    let states = lcm.subscribe(OBJECT_MEASURED, move |m: ObjectState| {
         sink.borrow_mut().push_back(PlannerInput::State(m))
     })?;
+    lcm.set_queue_capacity(states, DEEP_QUEUE)?;
     let sink = Rc::clone(&heard);
-    lcm.subscribe(PARTNER_INTENT, move |m: PartnerIntent| {
+    let intents = lcm.subscribe(PARTNER_INTENT, move |m: PartnerIntent| {
         sink.borrow_mut().push_back(PlannerInput::Intent(m))
     })?;
+    lcm.set_queue_capacity(intents, DEEP_QUEUE)?;
     if wrench == WrenchSource::Wrists {
         let sink = Rc::clone(&heard);
-        lcm.subscribe(ROBOT_STATE, move |m: RobotState| {
+        let robots = lcm.subscribe(ROBOT_STATE, move |m: RobotState| {
             sink.borrow_mut().push_back(PlannerInput::Robot(m))
         })?;
+        lcm.set_queue_capacity(robots, DEEP_QUEUE)?;
     }
     let mut order = InputOrder::new(wrench);
     let acknowledge = timing.latency != Latency::Measured;
