@@ -451,3 +451,41 @@ fn with_noise_the_sensors_read_the_datasheets_deviation_and_without_it_they_read
         assert!(clean[i] < 0.1 * sigma[i], "axis {i}: {clean:?}");
     }
 }
+
+#[test]
+fn with_noise_the_arm_joints_read_the_encoders_deviation_and_the_rest_read_exactly() {
+    let (noisy, _, _) = held_still(&["--noise"], 400);
+    let (clean, _, _) = held_still(&[], 400);
+    let sigma = dcm_scenario::SensorNoise::DATASHEET.arm_joint_rad;
+    let names = &noisy[0].joint_names;
+    let arm = |name: &str| {
+        ["left_joint_", "right_joint_"]
+            .iter()
+            .any(|side| name.starts_with(side))
+    };
+    assert_eq!(names.iter().filter(|n| arm(n)).count(), 14, "{names:?}");
+    // Per joint, the deviation of the tick-to-tick change over sqrt(2), over the last 300 ticks.
+    let noise = |states: &[RobotState], k: usize| {
+        let steps: Vec<f64> = states[100..]
+            .windows(2)
+            .map(|w| w[1].position[k] - w[0].position[k])
+            .collect();
+        let mean = steps.iter().sum::<f64>() / steps.len() as f64;
+        let variance =
+            steps.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (steps.len() - 1) as f64;
+        (variance / 2.0).sqrt()
+    };
+    for (k, name) in names.iter().enumerate() {
+        let (n, c) = (noise(&noisy, k), noise(&clean, k));
+        if arm(name) {
+            assert!(
+                (n / sigma - 1.0).abs() < 0.2,
+                "{name}: {n} rad against {sigma}"
+            );
+        } else {
+            // The base, the lift and the fingers, held still, read exactly.
+            assert!(n < 0.1 * sigma, "{name}: {n} rad with noise");
+        }
+        assert!(c < 0.1 * sigma, "{name}: {c} rad without noise");
+    }
+}

@@ -179,6 +179,9 @@ pub struct SensorNoise {
     /// How old the object's measured pose is when it arrives (s; whole control ticks, the
     /// nearest).
     pub object_latency_s: f64,
+    /// Each arm joint's measured position, the fourteen joints of the two iiwa arms (rad); the
+    /// base, the lift and the fingers read exactly.
+    pub arm_joint_rad: f64,
     pub seed: u64,
 }
 
@@ -192,13 +195,18 @@ impl SensorNoise {
     /// - its orientation: that noise at two markers 0.6 m apart across the object,
     ///   sqrt(2) 0.07 mm / 0.6 m = 1.65e-4 rad;
     /// - its latency: 7 ms, the end-to-end real-time latency of a Qualisys Oqus system at 200 Hz
-    ///   measured at ETH Zurich (6-7 ms).
+    ///   measured at ETH Zurich (6-7 ms);
+    /// - the arm joints: the quantization of the DLR LWR III's link-side joint position sensor,
+    ///   which measures the absolute joint angle at 0.01 deg (DLR Institute of Robotics and
+    ///   Mechatronics; the iiwa is that arm's industrial successor), as the deviation of a
+    ///   uniform error over one step, 0.01 deg / sqrt(12) = 5.04e-5 rad.
     pub const DATASHEET: SensorNoise = SensorNoise {
         wrist_force_n: [1.2, 1.2, 0.5],
         wrist_torque_nm: [0.02, 0.02, 0.12],
         object_position_m: 7e-5,
         object_angle_rad: 1.65e-4,
         object_latency_s: 0.007,
+        arm_joint_rad: 5.04e-5,
         seed: 1,
     };
 }

@@ -436,6 +436,7 @@ impl Checker<'_> {
             ("object_position_m", noise.object_position_m),
             ("object_angle_rad", noise.object_angle_rad),
             ("object_latency_s", noise.object_latency_s),
+            ("arm_joint_rad", noise.arm_joint_rad),
         ];
         for (key, v) in scalars {
             self.non_negative(&format!("sim.noise.{key}"), v)?;

@@ -257,6 +257,10 @@ fn impossible_values_give_exact_one_line_messages() {
             "sim.noise.wrist_torque_nm[1]: must not be negative, got -0.02",
         ),
         (
+            format!("{BASE}\n[sim.noise]\narm_joint_rad = -5e-5\n"),
+            "sim.noise.arm_joint_rad: must not be negative, got -0.00005",
+        ),
+        (
             edited("[sim]", "[planner]\norientation_step_deg = 7.0\n[sim]"),
             "planner.orientation_step_deg: must divide 360 degrees into a whole number of steps, got 7",
         ),

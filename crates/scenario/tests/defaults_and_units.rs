@@ -75,6 +75,7 @@ fn a_noise_table_turns_the_sensors_noise_on_with_the_datasheets_values_it_leaves
         noise.wrist_torque_nm,
         SensorNoise::DATASHEET.wrist_torque_nm
     );
+    assert_eq!(noise.arm_joint_rad, SensorNoise::DATASHEET.arm_joint_rad);
     assert_eq!(noise.seed, 7);
     let bad = format!("{MINIMAL}[sim.noise]\nencoder_rad = 0.001\n");
     let err = Scenario::from_str(&bad, "noisy").unwrap_err().to_string();

@@ -27,8 +27,10 @@
 //!
 //! With [`SensorNoise`] (the scenario's `[sim.noise]`, or `--noise`) the sensors read as real
 //! ones do, each noise zero-mean Gaussian of the given standard deviation, drawn afresh every
-//! tick from one generator seeded with the noise's seed: each wrist sensor's
-//! reading in `ROBOT_STATE` per axis of its frame; in `OBJECT_MEASURED`, the object's pose as
+//! tick from generators seeded with the noise's seed: each wrist sensor's
+//! reading in `ROBOT_STATE` per axis of its frame, and each arm joint's position there (its
+//! velocity, and the joint law the simulator runs as the drives' own loop, stay exact); in
+//! `OBJECT_MEASURED`, the object's pose as
 //! motion capture gives it, the true pose of `object_latency_s` before (whole ticks) with noise
 //! on x, z and phi, its velocity the measured pose's change over the last tick, the contacts
 //! those of the tick itself. Without noise `OBJECT_MEASURED` is `OBJECT_STATE`.
@@ -105,10 +107,10 @@ pub fn run(
     await_planner: bool,
     (watchdog, idle): (Duration, Duration),
 ) -> Result<SimCounts, SimNodeError> {
-    let mut sensors = Sensors::new(noise, steps_per_tick as f64 * world.timestep());
     world.set_joint_positions(&home_posture())?;
     let controller = RobotController::new(&world, default_gains)?;
     let joints: Vec<String> = controller.joints().map(str::to_owned).collect();
+    let mut sensors = Sensors::new(noise, steps_per_tick as f64 * world.timestep(), &joints);
     let mut targets = controller.hold_targets(&world);
     let commands = latest(lcm, ROBOT_COMMAND)?;
     let wrenches = latest(lcm, PARTNER_WRENCH)?;
@@ -375,10 +377,28 @@ fn robot_state(
     })
 }
 
+/// Mixed into the noise's seed for the encoders' own generator.
+const ENCODER_STREAM: u64 = 0x656e_636f_6465_7273;
+
+/// Whether `name` is one of the iiwa arms' joints (`left_joint_1` to `right_joint_7`).
+fn is_arm_joint(name: &str) -> bool {
+    names::SIDE_PREFIXES.iter().any(|side| {
+        name.strip_prefix(side)
+            .and_then(|rest| rest.strip_prefix("joint_"))
+            .and_then(|k| k.parse::<u8>().ok())
+            .is_some_and(|k| (1..=7).contains(&k))
+    })
+}
+
 /// The robot's sensors as they read the simulation (module doc).
 struct Sensors {
     noise: Option<SensorNoise>,
     draws: SplitMix64,
+    /// The encoders' draws, apart from the others so that turning them on or off leaves the
+    /// wrists' and the motion capture's noise as it was.
+    encoder_draws: SplitMix64,
+    /// Where the arm joints are in a robot state's arrays.
+    arm_joints: Vec<usize>,
     /// The control period (s).
     period_s: f64,
     /// The object's true states of the last ticks, oldest first, for the motion capture's
@@ -389,17 +409,28 @@ struct Sensors {
 }
 
 impl Sensors {
-    fn new(noise: Option<SensorNoise>, period_s: f64) -> Self {
+    /// The sensors of a robot whose state arrays follow `joints`.
+    fn new(noise: Option<SensorNoise>, period_s: f64, joints: &[String]) -> Self {
+        let seed = noise.map_or(0, |n| n.seed);
+        let arm_joints = joints
+            .iter()
+            .enumerate()
+            .filter(|(_, name)| is_arm_joint(name))
+            .map(|(k, _)| k)
+            .collect();
         Self {
             noise,
-            draws: dcm_stats::generator(noise.map_or(0, |n| n.seed)),
+            draws: dcm_stats::generator(seed),
+            encoder_draws: dcm_stats::generator(seed ^ ENCODER_STREAM),
+            arm_joints,
             period_s,
             past: VecDeque::new(),
             measured: None,
         }
     }
 
-    /// Adds a tick's noise to `state`'s wrist readings, left hand first, force then torque.
+    /// Adds a tick's noise to `state`'s wrist readings, left hand first, force then torque, and
+    /// to its arm joints' positions.
     fn robot(&mut self, state: &mut RobotState) {
         let Some(noise) = self.noise else {
             return;
@@ -411,6 +442,9 @@ impl Sensors {
             for i in 0..3 {
                 state.wrist_torque[hand][i] += noise.wrist_torque_nm[i] * self.draws.normal();
             }
+        }
+        for &k in &self.arm_joints {
+            state.position[k] += noise.arm_joint_rad * self.encoder_draws.normal();
         }
     }
 
