@@ -278,9 +278,11 @@ impl Spy {
     ) -> Result<Rc<RefCell<Spy>>, TransportError> {
         let spy = Rc::new(RefCell::new(Spy::new(window)));
         let sink = Rc::clone(&spy);
-        lcm.subscribe_raw(".*", move |m: Received<'_>| {
+        let id = lcm.subscribe_raw(".*", move |m: Received<'_>| {
             sink.borrow_mut().heard(m.channel, m.data, Instant::now())
         })?;
+        // Every message counted while the terminal is drawn.
+        lcm.set_queue_capacity(id, dcm_msgs::DEEP_QUEUE)?;
         Ok(spy)
     }
 
