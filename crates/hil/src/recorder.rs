@@ -5,7 +5,8 @@
 //! The contract: every message the transport dispatches while the recorder is subscribed is
 //! written, none dropped; liblcm keeps up to [`dcm_msgs::DEEP_QUEUE`] messages heard and not
 //! yet dispatched for it (its default, 30 over all channels, is three control ticks of a run,
-//! which a loaded machine's scheduler can outlast, and liblcm drops what comes then); the first write error stops the recording and is kept, for
+//! which a loaded machine's scheduler can outlast, and liblcm drops what comes then); the
+//! first write error stops the recording and is kept, for
 //! [`Recorder::failed`] and [`Recorder::finish`]; [`Recorder::finish`] unsubscribes, writes out
 //! the buffer and syncs the file, so that a caller who calls it on every way out of a run (an
 //! interrupt or a fault included) loses nothing that was heard.
