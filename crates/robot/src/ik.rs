@@ -748,8 +748,9 @@ fn clamp_norm(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     if n > max { v * (max / n) } else { v }
 }
 
-/// Index 0-6 of `name` among the hand's arm joints `<prefix>joint_1..7`.
-fn arm_joint_index(name: &str, hand: Hand) -> Option<usize> {
+/// Index 0-6 of `name` among the hand's arm joints `<prefix>joint_1..7` (the iiwa's joints
+/// A1-A7 of that side); `None` for every other joint.
+pub fn arm_joint_index(name: &str, hand: Hand) -> Option<usize> {
     let n: usize = name
         .strip_prefix(joint_prefix(hand))?
         .strip_prefix("joint_")?

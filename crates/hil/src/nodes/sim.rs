@@ -46,6 +46,8 @@ use dcm_msgs::{
     PARTNER_WRENCH, PLANNER_STATUS, ROBOT_COMMAND, ROBOT_STATE, RobotCommand, RobotState,
     Transport, TransportError,
 };
+use dcm_robot::Hand;
+use dcm_robot::ik::arm_joint_index;
 use dcm_scenario::SensorNoise;
 use dcm_sim::posture::{default_gains, home_posture};
 use dcm_sim::scene::names;
@@ -380,16 +382,6 @@ fn robot_state(
 /// Mixed into the noise's seed for the encoders' own generator.
 const ENCODER_STREAM: u64 = 0x656e_636f_6465_7273;
 
-/// Whether `name` is one of the iiwa arms' joints (`left_joint_1` to `right_joint_7`).
-fn is_arm_joint(name: &str) -> bool {
-    names::SIDE_PREFIXES.iter().any(|side| {
-        name.strip_prefix(side)
-            .and_then(|rest| rest.strip_prefix("joint_"))
-            .and_then(|k| k.parse::<u8>().ok())
-            .is_some_and(|k| (1..=7).contains(&k))
-    })
-}
-
 /// The robot's sensors as they read the simulation (module doc).
 struct Sensors {
     noise: Option<SensorNoise>,
@@ -415,7 +407,11 @@ impl Sensors {
         let arm_joints = joints
             .iter()
             .enumerate()
-            .filter(|(_, name)| is_arm_joint(name))
+            .filter(|(_, name)| {
+                Hand::BOTH
+                    .into_iter()
+                    .any(|hand| arm_joint_index(name, hand).is_some())
+            })
             .map(|(k, _)| k)
             .collect();
         Self {
