@@ -382,22 +382,25 @@ fn held_still(extra: &[&str], ticks: usize) -> Held {
     (heard, all(&truth), all(&measured))
 }
 
-/// Per axis of the left wrist's force and torque, the standard deviation of the change from
-/// one tick to the next over `states`, over sqrt(2): a white noise's own deviation.
+/// The standard deviation of a reading's change from one tick to the next over `states`,
+/// over sqrt(2): a white noise's own deviation.
+fn tick_to_tick_deviation(states: &[RobotState], reading: impl Fn(&RobotState) -> f64) -> f64 {
+    let steps: Vec<f64> = states
+        .windows(2)
+        .map(|w| reading(&w[1]) - reading(&w[0]))
+        .collect();
+    let mean = steps.iter().sum::<f64>() / steps.len() as f64;
+    let variance = steps.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (steps.len() - 1) as f64;
+    (variance / 2.0).sqrt()
+}
+
+/// [`tick_to_tick_deviation`] per axis of the left wrist's force and torque.
 fn tick_to_tick_noise(states: &[RobotState]) -> [f64; 6] {
-    let reading = |s: &RobotState| -> [f64; 6] {
-        let (f, t) = (s.wrist_force[0], s.wrist_torque[0]);
-        [f[0], f[1], f[2], t[0], t[1], t[2]]
-    };
     std::array::from_fn(|i| {
-        let steps: Vec<f64> = states
-            .windows(2)
-            .map(|w| reading(&w[1])[i] - reading(&w[0])[i])
-            .collect();
-        let mean = steps.iter().sum::<f64>() / steps.len() as f64;
-        let variance =
-            steps.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (steps.len() - 1) as f64;
-        (variance / 2.0).sqrt()
+        tick_to_tick_deviation(states, |s| {
+            let (f, t) = (s.wrist_force[0], s.wrist_torque[0]);
+            [f[0], f[1], f[2], t[0], t[1], t[2]][i]
+        })
     })
 }
 
@@ -464,17 +467,9 @@ fn with_noise_the_arm_joints_read_the_encoders_deviation_and_the_rest_read_exact
             .any(|side| name.starts_with(side))
     };
     assert_eq!(names.iter().filter(|n| arm(n)).count(), 14, "{names:?}");
-    // Per joint, the deviation of the tick-to-tick change over sqrt(2), over the last 300 ticks.
-    let noise = |states: &[RobotState], k: usize| {
-        let steps: Vec<f64> = states[100..]
-            .windows(2)
-            .map(|w| w[1].position[k] - w[0].position[k])
-            .collect();
-        let mean = steps.iter().sum::<f64>() / steps.len() as f64;
-        let variance =
-            steps.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (steps.len() - 1) as f64;
-        (variance / 2.0).sqrt()
-    };
+    // Per joint, over the last 300 ticks.
+    let noise =
+        |states: &[RobotState], k: usize| tick_to_tick_deviation(&states[100..], |s| s.position[k]);
     for (k, name) in names.iter().enumerate() {
         let (n, c) = (noise(&noisy, k), noise(&clean, k));
         if arm(name) {
