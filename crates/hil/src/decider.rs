@@ -254,8 +254,9 @@ impl Current {
 
     /// The hand that has not touched the object for `after` since it last did in the contact
     /// phase the plan has it in, once the plan has run [`DEVIATION_GRACE_S`]: the replan's cause
-    /// (a slip).
-    fn lost_contact(&self, now: &ObjectState, after: Duration) -> Option<String> {
+    /// (a slip). Called on every state the plan is checked on, as it notes the touches first.
+    fn lost_contact(&mut self, now: &ObjectState, after: Duration) -> Option<String> {
+        self.observe_contacts(now);
         let t = (now.utime - self.takeover_utime) as f64 * 1e-6;
         if t < DEVIATION_GRACE_S {
             return None;
@@ -386,12 +387,13 @@ impl<'a> Decider<'a> {
                 self.scenario.success.position_tol_m,
                 self.scenario.success.orientation_tol,
             );
+            let timing = &self.timing;
             self.current.as_mut().and_then(|c| {
-                c.observe_contacts(now);
-                c.deviation(now, self.timing.deviation)
+                c.deviation(now, timing.deviation)
                     .or_else(|| {
-                        let after = self.timing.lost_contact?;
-                        c.lost_contact(now, after)
+                        timing
+                            .lost_contact
+                            .and_then(|after| c.lost_contact(now, after))
                     })
                     .or_else(|| c.ended_off_goal(now, goal_tolerance))
             })
